@@ -1,0 +1,168 @@
+# Copyright 2026 spall_estimator maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Parameter schema shared by the YAML loader, the command line and the nodes.
+
+Every physical parameter of the package is described once here: its
+parameter name (as in ``config/table1.yaml`` and on the ROS parameter
+server), its Python type, unit, allowed range and a description that states
+the unit. The nodes build their ``ParameterDescriptor`` objects from these
+specs, the YAML loader validates against them, so a key, a unit or a range
+can never disagree between the three.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+import math
+from typing import Union
+
+Number = Union[int, float]
+
+
+@dataclass(frozen=True)
+class ParamSpec:
+    """
+    Description of one parameter.
+
+    :param name: dotted parameter name, for example ``bearing.ball_mass``.
+    :param kind: ``float``, ``int``, ``str`` or ``bool``.
+    :param description: one sentence that states the unit in brackets.
+    :param minimum: smallest allowed value (numbers only), inclusive.
+    :param maximum: largest allowed value (numbers only), inclusive.
+    :param choices: allowed values (strings only).
+    :param read_only: whether a change needs a restart of the node.
+    """
+
+    name: str
+    kind: type
+    description: str
+    minimum: float | None = None
+    maximum: float | None = None
+    choices: tuple[str, ...] = ()
+    read_only: bool = False
+    exclusive_minimum: bool = False
+
+    def range_text(self) -> str:
+        """
+        Describe the allowed values in words.
+
+        :returns: for example ``'in (0, 1e3]'`` or ``'one of polar, cartesian'``.
+        """
+        if self.choices:
+            return 'one of ' + ', '.join(self.choices)
+        if self.kind in (int, float):
+            lo = '(' if self.exclusive_minimum else '['
+            lo_v = '-inf' if self.minimum is None else f'{self.minimum:g}'
+            hi_v = 'inf' if self.maximum is None else f'{self.maximum:g}'
+            return f'in {lo}{lo_v}, {hi_v}]'
+        return f'a {self.kind.__name__}'
+
+    def check(self, value: object) -> str | None:
+        """
+        Check one value against this spec.
+
+        :param value: the candidate value, as parsed from YAML or the command line.
+        :returns: ``None`` if the value is allowed, else a one-line reason that names
+            the key and the allowed range.
+        """
+        kind_name = {float: 'a double', int: 'an integer', str: 'a string',
+                     bool: 'a bool'}[self.kind]
+        if self.kind is float:
+            ok_type = isinstance(value, float) and not isinstance(value, bool)
+        elif self.kind is int:
+            ok_type = isinstance(value, int) and not isinstance(value, bool)
+        else:
+            ok_type = isinstance(value, self.kind)
+        if not ok_type:
+            hint = ''
+            if self.kind is float and isinstance(value, int) and not isinstance(value, bool):
+                hint = f' (write it with a decimal point: {value}.0)'
+            return (f"parameter '{self.name}' must be {kind_name}, "
+                    f'got {type(value).__name__} {value!r}{hint}')
+        if self.kind in (int, float):
+            v = float(value)  # type: ignore[arg-type]
+            if not math.isfinite(v):
+                return f"parameter '{self.name}' must be finite, got {value!r}"
+            too_low = self.minimum is not None and (
+                v <= self.minimum if self.exclusive_minimum else v < self.minimum)
+            too_high = self.maximum is not None and v > self.maximum
+            if too_low or too_high:
+                return (f"parameter '{self.name}' = {value!r} is out of range: "
+                        f'it must be {self.range_text()}')
+        if self.choices and value not in self.choices:
+            return (f"parameter '{self.name}' = {value!r} is not allowed: "
+                    f'it must be {self.range_text()}')
+        return None
+
+
+def _pos(name: str, description: str, maximum: float | None = None,
+         read_only: bool = True) -> ParamSpec:
+    return ParamSpec(name, float, description, minimum=0.0, maximum=maximum,
+                     exclusive_minimum=True, read_only=read_only)
+
+
+#: The ``bearing.*`` block: every Table 1 value of the paper plus the values it leaves open.
+BEARING_PARAMS: tuple[ParamSpec, ...] = (
+    _pos('bearing.pitch_diameter', 'Pitch diameter D_p [m].', 10.0),
+    _pos('bearing.ball_diameter', 'Rolling-element (ball) diameter 2 R_RE [m].', 1.0),
+    ParamSpec('bearing.inner_curvature', float,
+              'Normalised inner-raceway groove curvature f_i (groove radius over ball '
+              'diameter) [1].', minimum=0.5, maximum=1.0, read_only=True),
+    ParamSpec('bearing.outer_curvature', float,
+              'Normalised outer-raceway groove curvature f_o (groove radius over ball '
+              'diameter) [1].', minimum=0.5, maximum=1.0, read_only=True),
+    ParamSpec('bearing.contact_exponent', float,
+              'Hertz load-deflection exponent n (1.5 for point contact) [1].',
+              minimum=1.0, maximum=2.0, read_only=True),
+    ParamSpec('bearing.friction_coefficient', float,
+              'Ball-raceway friction coefficient [1] (recorded; the radial-plane model '
+              'does not use it).', minimum=0.0, maximum=1.0, read_only=True),
+    ParamSpec('bearing.clearance', float, 'Diametral clearance C_d [m].',
+              minimum=0.0, maximum=1e-3, read_only=True),
+    ParamSpec('bearing.n_balls', int, 'Number of rolling elements N_RE [1].',
+              minimum=3, maximum=100, read_only=True),
+    _pos('bearing.elastic_modulus', "Young's modulus of balls and rings E [Pa].", 1e13),
+    _pos('bearing.ball_mass', 'Mass of one ball m_RE [kg].', 100.0),
+    _pos('bearing.inner_mass', 'Mass attached to the inner ring m_i [kg].', 1e5),
+    _pos('bearing.outer_mass', 'Mass attached to the outer ring m_o [kg].', 1e5),
+    _pos('bearing.pedestal_stiffness', 'Radial stiffness of the pedestal k_o [N/m].', 1e12),
+    ParamSpec('bearing.pedestal_damping', float, 'Radial damping of the pedestal c_o [N s/m].',
+              minimum=0.0, maximum=1e9, read_only=True),
+    ParamSpec('bearing.gravity', float,
+              'Gravitational acceleration along the radial load direction g [m/s^2].',
+              minimum=0.0, maximum=100.0, read_only=True),
+    _pos('bearing.inner_contact_stiffness',
+         'Ball-inner raceway Hertz stiffness k_RE-i [N/m^1.5].', 1e14),
+    _pos('bearing.outer_contact_stiffness',
+         'Ball-outer raceway Hertz stiffness k_RE-o [N/m^1.5].', 1e14),
+    _pos('bearing.density', 'Density of the ball and ring steel rho [kg/m^3].', 1e5),
+    ParamSpec('bearing.restitution', float,
+              'Coefficient of restitution e of a ball-edge impact [1].',
+              minimum=0.0, maximum=1.0, exclusive_minimum=True, read_only=True),
+    ParamSpec('bearing.damping_factor', float,
+              'Bearing damping factor of Eq. 49, c_B = factor * K [s] (paper: 0.25e-5 to '
+              '2.5e-5 s).', minimum=0.0, maximum=1e-2, read_only=True),
+    _pos('spall.depth', 'Depth of the spall floor below the outer raceway d [m].', 0.1),
+    _pos('spall.edge_radius', 'Radius of the rounded spall edges [m].', 1e-2),
+)
+
+#: Operating point shared by the command line and both nodes.
+OPERATING_PARAMS: tuple[ParamSpec, ...] = (
+    _pos('shaft_speed', 'Inner-ring (shaft) rotation speed [Hz, rev/s].', 1000.0,
+         read_only=False),
+    _pos('radial_load', 'Total static radial load carried by the balls, including the '
+         "inner ring's weight [N].", 1e7, read_only=False),
+)

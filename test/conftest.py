@@ -1,0 +1,56 @@
+# Copyright 2026 spall_estimator maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Test fixtures shared by the whole suite.
+
+This is the one place where the tests keep ROS 2 on this machine: every DDS
+participant a test starts (in process or as a subprocess) uses
+``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` and a domain id of this test run's
+own, so no traffic leaves the host and parallel runs do not see each other.
+"""
+
+import os
+from pathlib import Path
+import sys
+
+import pytest
+
+os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+os.environ.setdefault('ROS_DOMAIN_ID', str(os.getpid() % 100 + 1))
+
+REPO = Path(__file__).resolve().parent.parent
+
+
+def executable(name: str) -> Path:
+    """Return the installed executable ``name`` (``lib/spall_estimator`` as ROS puts it)."""
+    path = Path(sys.prefix) / 'lib' / 'spall_estimator' / name
+    if not path.is_file():
+        pytest.fail(f'{name} is not installed at {path}: run scripts/setup.sh')
+    return path
+
+
+@pytest.fixture
+def ros_env():
+    """Environment for subprocesses that speak ROS: localhost only, this run's domain."""
+    env = dict(os.environ)
+    env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    return env
+
+
+@pytest.fixture(scope='session')
+def table1():
+    """Load the default (Table 1) configuration."""
+    from spall_estimator.config import load_config
+    return load_config()
