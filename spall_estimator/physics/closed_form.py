@@ -25,6 +25,13 @@ Methods that turn a time-to-impact ``t_imp`` (B to C) into a spall width:
 ``polar`` (default)
     Eq. 21-25: the ball as a point mass in the cage frame, gravity and the
     centrifugal term in polar form; the width needs a root search.
+``polar-exact``
+    Eq. 22-25 with the leading edge placed on the raceway circle as Eq. 32
+    places the trailing one: the disconnection azimuth follows from the
+    triangle bearing centre, edge centre, ball centre instead of Eq. 21's flat
+    reading, which sets the ball ``R_RE sin α`` too far back. This is the
+    geometry of the general model (and of a real race); it gives times about
+    10% shorter than Eq. 21 for the Table 1 bearing.
 ``cartesian``
     Eq. 10: flight under constant acceleration ``g + D_p ω_c²/2``.
 ``cartesian-approx``
@@ -52,8 +59,9 @@ from spall_estimator.physics.bearing import Bearing
 
 ArrayLike = Union[float, npt.ArrayLike]
 
-METHODS: tuple[str, ...] = ('polar', 'cartesian', 'cartesian-approx', 'reference', 'arc')
-LOAD_AWARE_METHODS: tuple[str, ...] = ('polar', 'cartesian', 'cartesian-approx')
+METHODS: tuple[str, ...] = ('polar', 'polar-exact', 'cartesian', 'cartesian-approx',
+                            'reference', 'arc')
+LOAD_AWARE_METHODS: tuple[str, ...] = ('polar', 'polar-exact', 'cartesian', 'cartesian-approx')
 
 _XTOL = 1e-16  # absolute tolerance of root searches in time [s] and width [m]
 _RTOL = 4.0 * np.finfo(float).eps
@@ -137,20 +145,31 @@ class Kinematics:
         return first + v * t_imp + math.sqrt(max(r * r - h * h, 0.0))
 
     # ----------------------------------------------------------- polar model
-    def _polar_setup(self, width: float) -> tuple[float, float, float]:
+    def _polar_setup(self, width: float, exact: bool = False) -> tuple[float, float, float]:
         b = self.bearing
         span = b.pitch_diameter + b.clearance / 2.0 + 2.0 * self.delta
+        r0 = span / 2.0                                             # Eq. 23
+        rdot0 = self.tangential_speed * math.sqrt(2.0 * self.delta / self.ball_radius)
+        if exact:
+            # leading-edge centre at radius R_or + r_e; at disconnection the ball centre is
+            # R_RE + r_e from it and r0 from the bearing centre
+            r_edge = b.outer_raceway_radius + b.edge_radius
+            reach = self.ball_radius + b.edge_radius
+            half = width / (2.0 * r_edge)
+            if half >= 1.0:
+                raise DomainError(f'spall width {width:g} m is wider than the raceway')
+            cos_gap = (r0 * r0 + r_edge * r_edge - reach * reach) / (2.0 * r0 * r_edge)
+            psi_dis = math.asin(half) - math.acos(min(cos_gap, 1.0))
+            return psi_dis, r0, rdot0
         s = (width - self.lower_bound()) / span
         if s > 1.0:
             raise DomainError(f'spall width {width:g} m is wider than the pitch circle')
         psi_dis = math.asin(s)                                      # Eq. 21
-        r0 = span / 2.0                                             # Eq. 23
-        rdot0 = self.tangential_speed * math.sqrt(2.0 * self.delta / self.ball_radius)
         return psi_dis, r0, rdot0
 
-    def polar_radius(self, t: float, width: float) -> float:
+    def polar_radius(self, t: float, width: float, exact: bool = False) -> float:
         """Eq. 24: radial distance of the ball centre ``t`` seconds after disconnection [m]."""
-        psi_dis, r0, rdot0 = self._polar_setup(width)
+        psi_dis, r0, rdot0 = self._polar_setup(width, exact)
         return self._polar_radius(t, psi_dis, r0, rdot0)
 
     def _polar_radius(self, t: float, psi_dis: float, r0: float, rdot0: float) -> float:
@@ -160,23 +179,41 @@ class Kinematics:
                 + (rdot0 / w + g2 * math.sin(psi_dis)) * math.sinh(w * t)
                 - g2 * math.cos(w * t - psi_dis))
 
-    def polar_tti(self, width: float) -> float:
+    def trailing_edge(self, width: float, exact: bool = False) -> tuple[float, float, float]:
+        """
+        Trailing edge point and the ball-edge distance at impact.
+
+        :param width: spall width [m].
+        :param exact: edge centres at ``R_or + r_e`` and reach ``R_RE + r_e`` (the
+            general model's geometry) instead of Eq. 32's ``R_or`` and ``R_RE``.
+        :returns: ``(E_sin, E_cos, reach)``: the edge's horizontal offset from the spall
+            centre and its radial coordinate [m], and the impact distance [m].
+        """
+        b = self.bearing
+        if exact:
+            r_e = b.outer_raceway_radius + b.edge_radius
+            half = math.asin(min(width / (2.0 * r_e), 1.0))
+            return r_e * math.sin(half), r_e * math.cos(half), self.ball_radius + b.edge_radius
+        r_or = b.outer_raceway_radius
+        return width / 2.0, math.sqrt(r_or * r_or - width * width / 4.0), self.ball_radius
+
+    def polar_tti(self, width: float, exact: bool = False) -> float:
         """
         Eq. 25: first time after disconnection at which the ball meets the trailing edge.
 
         :param width: spall width [m], at least the lower bound.
+        :param exact: use the leading-edge geometry of ``polar-exact``.
         :returns: ``t_imp`` [s]; zero when the ball touches the trailing edge at
             disconnection already.
         :raises DomainError: if the ball falls below the edge level before it
             meets the trailing edge (the width is beyond the model's reach).
         """
         b = self.bearing
-        psi_dis, r0, rdot0 = self._polar_setup(width)
+        psi_dis, r0, rdot0 = self._polar_setup(width, exact)
         r_or = b.outer_raceway_radius
-        ex = width / 2.0
-        ey = math.sqrt(r_or * r_or - width * width / 4.0)            # Eq. 32
+        ex, ey, reach = self.trailing_edge(width, exact)            # Eq. 32
         w = self.cage_speed
-        rr2 = self.ball_radius ** 2
+        rr2 = reach * reach
 
         def gap(t: float) -> float:
             r = self._polar_radius(t, psi_dis, r0, rdot0)
@@ -187,7 +224,7 @@ class Kinematics:
             return 0.0
         # At the azimuth of the edge the ball centre is radially in line with it and,
         # while it has not fallen below the raceway, closer than R_RE: a sign change.
-        t_hi = (psi_dis + math.asin(ex / r_or)) / w
+        t_hi = (psi_dis + math.atan2(ex, ey)) / w
         if gap(t_hi) >= 0.0:
             raise DomainError(
                 f'a {width:g} m spall is beyond the polar model: the ball falls past the '
@@ -291,19 +328,19 @@ def width_from_tti(bearing: Bearing, tti: ArrayLike, shaft_hz: float, radial_loa
                     f'time-to-impact {t:g} s exceeds {t_max:g} s, the longest flight of the '
                     f'{method} model (the ball centre reaches the edge level)')
             return kin.cartesian_width(t, approx)
-        return _polar_width(kin, t)
+        return _polar_width(kin, t, method == 'polar-exact')
 
     return _apply(one, tti)
 
 
-def _polar_width(kin: Kinematics, t: float) -> float:
+def _polar_width(kin: Kinematics, t: float, exact: bool) -> float:
     lb = kin.lower_bound()
     if t == 0.0:
         return lb
     hi = max(2.0 * kin.cartesian_width(min(t, kin._cartesian_max_time(False))), 2.0 * lb)
     for _ in range(8):
         try:
-            if kin.polar_tti(hi) >= t:
+            if kin.polar_tti(hi, exact) >= t:
                 break
         except DomainError as err:
             raise DomainError(
@@ -312,8 +349,8 @@ def _polar_width(kin: Kinematics, t: float) -> float:
         hi *= 1.5
     else:
         raise DomainError(f'time-to-impact {t:g} s is beyond the polar model')
-    return float(brentq(lambda w: kin.polar_tti(w) - t, lb, hi, xtol=_XTOL, rtol=_RTOL,
-                        maxiter=200))
+    return float(brentq(lambda w: kin.polar_tti(w, exact) - t, lb, hi, xtol=_XTOL,
+                        rtol=_RTOL, maxiter=200))
 
 
 def tti_from_width(bearing: Bearing, width: ArrayLike, shaft_hz: float, radial_load: float,
@@ -346,8 +383,8 @@ def tti_from_width(bearing: Bearing, width: ArrayLike, shaft_hz: float, radial_l
             raise DomainError(
                 f'spall width {w:g} m is below the lower bound {lb:g} m of Eq. 14: the ball '
                 'keeps a dual point contact and never disconnects')
-        if method == 'polar':
-            return kin.polar_tti(w)
+        if method in ('polar', 'polar-exact'):
+            return kin.polar_tti(w, method == 'polar-exact')
         approx = method == 'cartesian-approx'
         t_max = kin._cartesian_max_time(approx)
         w_max = kin.cartesian_width(t_max, approx)

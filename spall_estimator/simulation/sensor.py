@@ -1,0 +1,153 @@
+# Copyright 2026 spall_estimator maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""Streaming anti-aliasing decimator and sensor path (resonance, noise, offset)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+import math
+
+import numpy as np
+import numpy.typing as npt
+from scipy import signal
+
+
+class Decimator:
+    """
+    Linear-phase FIR decimation of cell-averaged samples, streaming and exactly timed.
+
+    Input sample ``i`` is the mean over ``[i, i+1)`` input periods; output sample
+    ``k`` is the filtered signal at time ``k`` output periods, so the filter's delay
+    is compensated (the caller supplies input samples ahead of time).
+
+    :param factor: decimation factor (input rate over output rate).
+    :param numtaps: FIR length, even (so its delay is a half-integer and the cell
+        centres line up with the output instants).
+    :param passband: cut-off as a fraction of the output Nyquist frequency.
+    """
+
+    def __init__(self, factor: int = 4, numtaps: int = 256, passband: float = 0.9) -> None:
+        if factor < 1 or numtaps % 2 or numtaps % factor or numtaps < 2 * factor:
+            raise ValueError('need factor >= 1 and an even numtaps, a multiple of factor')
+        self.factor = int(factor)
+        self.numtaps = int(numtaps)
+        if factor == 1:
+            self.taps = np.zeros(numtaps)
+            self.taps[numtaps // 2] = 1.0
+        else:
+            self.taps = signal.firwin(numtaps, passband / factor, window=('kaiser', 8.0))
+        half = numtaps // 2
+        #: input samples needed beyond the last output instant
+        self.lookahead = half
+        # history: input samples from index (next_out * factor - half) on
+        self._buf = np.zeros(half)
+        self._next_out = 0
+
+    def needed(self, n_out: int) -> int:
+        """
+        Input samples still to supply before ``n_out`` more outputs can be produced.
+
+        :param n_out: number of outputs wanted.
+        :returns: number of input samples.
+        """
+        last = (self._next_out + n_out - 1) * self.factor + self.lookahead
+        have = self._next_out * self.factor - self.lookahead + len(self._buf)
+        return max(0, last + 1 - have)
+
+    def process(self, x: npt.ArrayLike, n_out: int) -> npt.NDArray[np.float64]:
+        """
+        Append input samples and return ``n_out`` output samples.
+
+        :param x: new input samples, exactly :meth:`needed` of them.
+        :param n_out: number of outputs.
+        :returns: the outputs.
+        """
+        self._buf = np.concatenate([self._buf, np.asarray(x, dtype=float)])
+        f = self.factor
+        span = (n_out - 1) * f + self.numtaps
+        seg = self._buf[:span]
+        if len(seg) < span:
+            raise ValueError(f'need {span - len(seg)} more input samples')
+        # polyphase: v[f k] = sum_p sum_i h[f i + p] s[f (k + L - 1 - i) + f - 1 - p], L = N / f
+        out = np.zeros(n_out)
+        for p in range(f):
+            phase = seg[f - 1 - p::f]
+            out += np.convolve(phase, self.taps[p::f], mode='valid')[:n_out]
+        self._buf = self._buf[n_out * f:]
+        self._next_out += n_out
+        return out
+
+
+@dataclass(frozen=True)
+class SensorOptions:
+    """
+    What lies between the outer ring and the data: each off by default.
+
+    :param noise_std: white noise standard deviation at the output rate [m/s^2].
+    :param resonance_hz: natural frequency of a structural resonance between ring and
+        sensor [Hz]; 0 for none.
+    :param resonance_damping: its damping ratio [1].
+    :param offset: constant offset [m/s^2].
+    """
+
+    noise_std: float = 0.0
+    resonance_hz: float = 0.0
+    resonance_damping: float = 0.05
+    offset: float = 0.0
+
+    def __post_init__(self) -> None:
+        """Reject negative or non-finite settings."""
+        for name in ('noise_std', 'resonance_hz', 'resonance_damping'):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value >= 0.0):
+                raise ValueError(f'sensor {name} must be a non-negative number, got {value!r}')
+        if not math.isfinite(self.offset):
+            raise ValueError(f'sensor offset must be finite, got {self.offset!r}')
+
+
+class Resonance:
+    """
+    Base-excitation transmissibility of a single-mode structure, streaming.
+
+    ``H(s) = (2ζω s + ω²) / (s² + 2ζω s + ω²)``: the sensor's acceleration for the
+    ring's, discretised by the bilinear transform prewarped at the resonance.
+
+    :param fs: sample rate [Hz].
+    :param natural_hz: natural frequency [Hz], below fs/2.
+    :param damping: damping ratio [1], positive.
+    """
+
+    def __init__(self, fs: float, natural_hz: float, damping: float) -> None:
+        if not 0.0 < natural_hz < fs / 2.0:
+            raise ValueError(f'resonance {natural_hz} Hz must lie in (0, {fs / 2} Hz)')
+        if damping <= 0.0:
+            raise ValueError('resonance damping ratio must be positive')
+        w = 2.0 * math.pi * natural_hz
+        # prewarp so the digital resonance sits at natural_hz
+        wd = 2.0 * fs * math.tan(w / (2.0 * fs))
+        b, a = signal.bilinear([2.0 * damping * wd, wd * wd],
+                               [1.0, 2.0 * damping * wd, wd * wd], fs=fs)
+        self.b, self.a = b, a
+        self._zi = np.zeros(max(len(a), len(b)) - 1)
+
+    def process(self, x: npt.ArrayLike) -> npt.NDArray[np.float64]:
+        """
+        Filter the next block.
+
+        :param x: ring acceleration [m/s^2].
+        :returns: sensor acceleration [m/s^2].
+        """
+        y, self._zi = signal.lfilter(self.b, self.a, np.asarray(x, dtype=float), zi=self._zi)
+        return y
