@@ -39,6 +39,8 @@ setup(
     entry_points={
         'console_scripts': [
             'spall-estimator = spall_estimator.cli.main:main',
+            'replay = spall_estimator.nodes.replay:main',
+            'record = spall_estimator.nodes.record:main',
         ],
     },
 )

@@ -25,3 +25,11 @@ class ConfigError(SpallEstimatorError, ValueError):
 
 class DomainError(SpallEstimatorError, ValueError):
     """An input lies outside the range where a model of the paper is valid."""
+
+
+class FrameError(SpallEstimatorError, ValueError):
+    """An acceleration frame does not follow the frame format."""
+
+
+class BagError(SpallEstimatorError):
+    """A bag is missing, unreadable, damaged or holds no usable acceleration."""

@@ -79,7 +79,7 @@ class ParamSpec:
             the key and the allowed range.
         """
         kind_name = {float: 'a double', int: 'an integer', str: 'a string',
-                     bool: 'a bool'}[self.kind]
+                     bool: 'a bool', list: 'a list'}[self.kind]
         if self.kind is float:
             ok_type = isinstance(value, float) and not isinstance(value, bool)
         elif self.kind is int:

@@ -39,6 +39,40 @@ def positive_float(text: str) -> float:
     return value
 
 
+def non_negative_float(text: str) -> float:
+    """
+    Parse a non-negative finite number for argparse.
+
+    :param text: the argument.
+    :returns: the number.
+    :raises argparse.ArgumentTypeError: with a one-line reason.
+    """
+    try:
+        value = float(text)
+    except ValueError as err:
+        raise argparse.ArgumentTypeError(f'{text!r} is not a number') from err
+    if not math.isfinite(value) or value < 0.0:
+        raise argparse.ArgumentTypeError(f'{text!r} must be a non-negative finite number')
+    return value
+
+
+def positive_int(text: str) -> int:
+    """
+    Parse a positive whole number for argparse.
+
+    :param text: the argument.
+    :returns: the number.
+    :raises argparse.ArgumentTypeError: with a one-line reason.
+    """
+    try:
+        value = int(text)
+    except ValueError as err:
+        raise argparse.ArgumentTypeError(f'{text!r} is not a whole number') from err
+    if value < 1:
+        raise argparse.ArgumentTypeError(f'{text!r} must be at least 1')
+    return value
+
+
 def add_config_argument(parser: argparse.ArgumentParser) -> None:
     """
     Add ``--config``, ``--shaft-hz`` and ``--load``.

@@ -26,7 +26,7 @@ import argparse
 import sys
 from typing import Callable, Sequence
 
-from spall_estimator.cli import theory
+from spall_estimator.cli import simulate, theory
 from spall_estimator.errors import SpallEstimatorError
 
 PROG = 'spall-estimator'
@@ -34,6 +34,7 @@ PROG = 'spall-estimator'
 #: subcommand name -> (module with ``add_arguments`` and ``run``)
 SUBCOMMANDS: dict[str, object] = {
     'theory': theory,
+    'simulate': simulate,
 }
 
 

@@ -1,0 +1,115 @@
+# Copyright 2026 spall_estimator maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Simulate the bearing and write a rosbag2 bag.
+
+Writes ``/accel`` frames (the frame format) and ``/joint_states`` (joint
+``shaft``, rad/s, 20 Hz) from the general or reduced model, each message
+stamped with its frame's time; the simulated truth goes into the bag's metadata.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import time
+
+from spall_estimator import __version__
+from spall_estimator.cli.common import add_config_argument, non_negative_float
+from spall_estimator.cli.common import operating_point, positive_float, positive_int
+from spall_estimator.cli.progress import Progress
+from spall_estimator.errors import ConfigError
+from spall_estimator.simulation.sensor import SensorOptions
+from spall_estimator.simulation.simulator import BearingSimulator, MODELS
+from spall_estimator.transport import bags
+from spall_estimator.transport import frames as ff
+
+SPEED_RATE_HZ = 20.0
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """
+    Add the subcommand's arguments.
+
+    :param parser: the subcommand's parser.
+    """
+    parser.add_argument('--width', type=non_negative_float, required=True, metavar='M',
+                        help='spall width [m] (0 for a healthy bearing)')
+    parser.add_argument('--duration', type=positive_float, required=True, metavar='S',
+                        help='simulated time [s]')
+    parser.add_argument('--out', required=True, metavar='BAG',
+                        help='bag directory to create (must not exist)')
+    add_config_argument(parser)
+    parser.add_argument('--model', choices=MODELS, default='general',
+                        help='general (multi-body, Sect. 3) or reduced (Sect. 2.3)')
+    parser.add_argument('--noise-std', type=non_negative_float, default=0.0, metavar='A',
+                        help='white noise std [m/s^2] (default 0)')
+    parser.add_argument('--seed', type=int, default=0, metavar='N', help='noise seed')
+    parser.add_argument('--storage', choices=bags.STORAGES, default='mcap',
+                        help='rosbag2 storage (default mcap, as Jazzy)')
+    parser.add_argument('--sample-rate', type=positive_float, default=51200.0, metavar='HZ',
+                        help='output sample rate [Hz] (default 51200)')
+    parser.add_argument('--frame-size', type=positive_int, default=1024, metavar='N',
+                        help='samples per frame (default 1024)')
+    parser.add_argument('--start-stamp', type=non_negative_float, default=None, metavar='S',
+                        help='stamp of the first sample [s since the epoch] (default: now)')
+    parser.add_argument('--quiet', action='store_true', help='no progress output')
+
+
+def run(args: argparse.Namespace) -> int:
+    """
+    Run the subcommand.
+
+    :param args: parsed arguments.
+    :returns: the exit code.
+    """
+    config, shaft_hz, load = operating_point(args)
+    try:
+        sim = BearingSimulator(config.bearing, args.width, shaft_hz, load, model=args.model,
+                               sample_rate=args.sample_rate,
+                               sensor=SensorOptions(noise_std=args.noise_std), seed=args.seed)
+    except ValueError as err:
+        raise ConfigError(str(err)) from err
+    start = args.start_stamp if args.start_stamp is not None else math.floor(time.time())
+    start_ns = int(round(start * 1e9))
+    n_frames = max(1, int(math.ceil(args.duration * args.sample_rate / args.frame_size)))
+    truth = {'width_m': args.width, 'shaft_hz': shaft_hz, 'load_n': load, 'model': args.model,
+             'seed': args.seed, 'noise_std_m_s2': args.noise_std,
+             'sample_rate_hz': args.sample_rate, 'frame_size': args.frame_size,
+             'duration_s': n_frames * args.frame_size / args.sample_rate,
+             'start_stamp_ns': start_ns, 'config': str(config.source),
+             'spall_estimator_version': __version__}
+    progress = Progress(truth['duration_s'], f'simulating {args.out}',
+                        enabled=not args.quiet and truth['duration_s'] >= 2.0)
+    with bags.BagWriter(args.out, storage=args.storage, truth=truth) as writer:
+        next_speed = 0.0
+        angle = 0.0
+        for frame in sim.frames(args.frame_size, n_frames):
+            t_ns = start_ns + int(round(frame.t0 * 1e9))
+            sec, nsec = ff.split_stamp(t_ns)
+            writer.write_frame(ff.AccelFrame(sec, nsec, frame.sample_rate, frame.seq,
+                                             frame.samples))
+            while next_speed <= frame.t0 + frame.samples.size / frame.sample_rate:
+                stamp = start_ns + int(round(next_speed * 1e9))
+                writer.write_speed(stamp, frame.shaft_hz,
+                                   math.fmod(angle + 2 * math.pi * shaft_hz * next_speed,
+                                             2 * math.pi))
+                next_speed += 1.0 / SPEED_RATE_HZ
+            progress.update(sim.time)
+    if not args.quiet:
+        print(f'wrote {args.out}: {writer.frames_written} frames on {bags.ACCEL_TOPIC}, '
+              f'{writer.speeds_written} on {bags.SPEED_TOPIC} ({truth["duration_s"]:.3f} s, '
+              f'{args.model} model, width {args.width * 1e3:g} mm)')
+    return 0

@@ -1,0 +1,172 @@
+# Copyright 2026 spall_estimator maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""Helpers shared by the nodes: parameters from specs, frame messages, the run loop."""
+
+from __future__ import annotations
+
+import importlib
+import signal
+import sys
+from typing import Any, Callable, Iterable, Sequence
+
+import numpy as np
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rcl_interfaces.msg import ParameterType
+import rclpy
+from rclpy.exceptions import NameValidationException, ParameterException
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from spall_estimator.errors import SpallEstimatorError
+from spall_estimator.parameters import ParamSpec
+from spall_estimator.transport import frames as ff
+from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+
+_TYPE = {float: ParameterType.PARAMETER_DOUBLE, int: ParameterType.PARAMETER_INTEGER,
+         str: ParameterType.PARAMETER_STRING, bool: ParameterType.PARAMETER_BOOL,
+         list: ParameterType.PARAMETER_STRING_ARRAY}
+
+
+def descriptor(spec: ParamSpec) -> ParameterDescriptor:
+    """
+    Build the ``ParameterDescriptor`` of a spec: type, description with units, range.
+
+    :param spec: the parameter's spec.
+    :returns: the descriptor.
+    """
+    desc = ParameterDescriptor(
+        name=spec.name, type=_TYPE[spec.kind], read_only=spec.read_only,
+        description=spec.description,
+        additional_constraints=f'Allowed: {spec.range_text()}')
+    if spec.kind is float and (spec.minimum is not None or spec.maximum is not None):
+        desc.floating_point_range = [FloatingPointRange(
+            from_value=float(spec.minimum if spec.minimum is not None else -1e300),
+            to_value=float(spec.maximum if spec.maximum is not None else 1e300), step=0.0)]
+    if spec.kind is int and (spec.minimum is not None or spec.maximum is not None):
+        desc.integer_range = [IntegerRange(
+            from_value=int(spec.minimum if spec.minimum is not None else -2 ** 62),
+            to_value=int(spec.maximum if spec.maximum is not None else 2 ** 62), step=1)]
+    return desc
+
+
+def declare(node: Node, specs: Iterable[ParamSpec], defaults: dict[str, Any]) -> dict[str, Any]:
+    """
+    Declare parameters from specs and return their values.
+
+    A value of the wrong type is refused by rclpy itself (the descriptors carry the
+    types); a value out of range or not among the choices raises ``ValueError`` with
+    the key and the allowed values.
+
+    :param node: the node.
+    :param specs: the parameters to declare.
+    :param defaults: default value of every spec, by name.
+    :returns: ``{name: value}``.
+    """
+    values = {}
+    for spec in specs:
+        param = node.declare_parameter(spec.name, defaults[spec.name], descriptor(spec))
+        value = param.value
+        if spec.kind is list:
+            value = list(value)
+        problem = spec.check(value)
+        if problem is not None:
+            raise ValueError(problem)
+        values[spec.name] = value
+    return values
+
+
+def frame_message(samples: np.ndarray, stamp_sec: int, stamp_nanosec: int,
+                  sample_rate: float, seq: int) -> Float64MultiArray:
+    """
+    Build a ``Float64MultiArray`` frame (the project's frame format).
+
+    :param samples: acceleration [m/s^2].
+    :param stamp_sec: [s] of the first sample.
+    :param stamp_nanosec: [ns] of the first sample.
+    :param sample_rate: [Hz].
+    :param seq: frame counter.
+    :returns: the message.
+    """
+    msg = Float64MultiArray()
+    n = int(np.asarray(samples).size)
+    msg.layout.dim = [MultiArrayDimension(label=d['label'], size=d['size'], stride=d['stride'])
+                      for d in ff.layout_dims(n)]
+    msg.layout.data_offset = ff.DATA_OFFSET
+    msg.data = ff.encode_payload(samples, stamp_sec, stamp_nanosec, sample_rate, seq)
+    return msg
+
+
+def decode_message(msg: Float64MultiArray) -> ff.AccelFrame:
+    """
+    Decode a frame message without copying its samples.
+
+    :param msg: the message.
+    :returns: the frame.
+    :raises FrameError: if it does not follow the frame format.
+    """
+    data = np.frombuffer(msg.data, dtype=np.float64) if len(msg.data) else np.zeros(0)
+    return ff.decode(msg.layout.dim, msg.layout.data_offset, data)
+
+
+def message_class(type_name: str) -> Any:
+    """
+    Import the rclpy message class of a type name such as ``std_msgs/msg/Float64``.
+
+    :param type_name: ``package/msg/Name``.
+    :returns: the class.
+    :raises ValueError: if it is not installed.
+    """
+    try:
+        pkg, kind, name = type_name.split('/')
+        return getattr(importlib.import_module(f'{pkg}.{kind}'), name)
+    except (ValueError, ImportError, AttributeError) as err:
+        raise ValueError(f'message type {type_name} is not available here') from err
+
+
+def spin_node(factory: Callable[[], Node], args: Sequence[str] | None = None,
+              until: Callable[[Node], bool] | None = None) -> int:
+    """
+    Create a node, spin it until shutdown, and tear it down the Jazzy way.
+
+    SIGINT and SIGTERM end the node cleanly with exit code 0. A node that fails to
+    start (a refused parameter file, say) prints one line and exits with code 2.
+
+    :param factory: builds the node (after ``rclpy.init``).
+    :param args: command line arguments, ROS arguments included.
+    :param until: optional predicate checked after each spin; true ends the node.
+    :returns: the exit code.
+    """
+    rclpy.init(args=args)
+    signal.signal(signal.SIGTERM, lambda *_: rclpy.try_shutdown())
+    node = None
+    try:
+        node = factory()
+        while rclpy.ok():
+            rclpy.spin_once(node, timeout_sec=0.1)
+            if until is not None and until(node):
+                break
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except (ValueError, RuntimeError, ParameterException, NameValidationException,
+            SpallEstimatorError) as err:
+        name = node.get_name() if node is not None else 'node'
+        print(f'{name}: error: {err}', file=sys.stderr)
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+        return 2
+    if node is not None:
+        node.destroy_node()
+    rclpy.try_shutdown()
+    return 0
