@@ -26,12 +26,15 @@ Methods that turn a time-to-impact ``t_imp`` (B to C) into a spall width:
     Eq. 21-25: the ball as a point mass in the cage frame, gravity and the
     centrifugal term in polar form; the width needs a root search.
 ``polar-exact``
-    Eq. 22-25 with the leading edge placed on the raceway circle as Eq. 32
-    places the trailing one: the disconnection azimuth follows from the
+    Eq. 22-25 with two corrections that make it the closed form of the general
+    model (and of a real race): the leading edge lies on the raceway circle as
+    Eq. 32 places the trailing one, so the disconnection azimuth follows from the
     triangle bearing centre, edge centre, ball centre instead of Eq. 21's flat
-    reading, which sets the ball ``R_RE sin α`` too far back. This is the
-    geometry of the general model (and of a real race); it gives times about
-    10% shorter than Eq. 21 for the Table 1 bearing.
+    reading (which sets the ball ``R_RE sin α`` too far back); and the ball leaves
+    when its whole contact approach, inner plus edge deflection ``δ_r - C_d/2``,
+    is spent, not the inner deflection ``δ`` alone, since the edge is as
+    compliant as the raceway it belongs to. For the Table 1 bearing it gives
+    times about 10-20% shorter than Eq. 21.
 ``cartesian``
     Eq. 10: flight under constant acceleration ``g + D_p ω_c²/2``.
 ``cartesian-approx``
@@ -80,6 +83,8 @@ class Kinematics:
     :param ball_radius: ``R_RE`` [m].
     :param tangential_speed: ``ω_c D_p / 2`` [m/s].
     :param flight_acceleration: ``g + D_p ω_c² / 2`` [m/s^2].
+    :param delta_total: the central ball's whole contact approach, inner plus outer
+        deflection, ``δ_r - C_d/2`` [m].
     """
 
     bearing: Bearing
@@ -90,6 +95,7 @@ class Kinematics:
     ball_radius: float
     tangential_speed: float
     flight_acceleration: float
+    delta_total: float = 0.0
 
     # ------------------------------------------------------------- Sect. 2.1
     def lower_bound(self) -> float:
@@ -151,6 +157,13 @@ class Kinematics:
         r0 = span / 2.0                                             # Eq. 23
         rdot0 = self.tangential_speed * math.sqrt(2.0 * self.delta / self.ball_radius)
         if exact:
+            # the ball leaves when its whole approach (inner and edge deflection) is spent;
+            # until then it is squeezed quasi-statically, so it moves out only as fast as
+            # its inner deflection (the share delta / delta_total of the approach) relaxes
+            d_tot = self.delta_total
+            r0 = (b.pitch_diameter + b.clearance / 2.0) / 2.0 + d_tot
+            rdot0 = (self.tangential_speed * math.sqrt(2.0 * d_tot / self.ball_radius)
+                     * self.delta / d_tot)
             # leading-edge centre at radius R_or + r_e; at disconnection the ball centre is
             # R_RE + r_e from it and r0 from the bearing centre
             r_edge = b.outer_raceway_radius + b.edge_radius
@@ -277,7 +290,8 @@ def kinematics(bearing: Bearing, shaft_hz: float, radial_load: float) -> Kinemat
         bearing=bearing, shaft_hz=shaft_hz, radial_load=float(radial_load), cage_speed=w,
         delta=dist.central_inner_deflection, ball_radius=bearing.ball_radius,
         tangential_speed=w * bearing.pitch_diameter / 2.0,
-        flight_acceleration=bearing.gravity + bearing.pitch_diameter * w * w / 2.0)
+        flight_acceleration=bearing.gravity + bearing.pitch_diameter * w * w / 2.0,
+        delta_total=float(dist.deflections[0]))
 
 
 def _check_method(method: str) -> None:

@@ -26,8 +26,10 @@ response in three parts:
 2. free flight, ``F_ce = 0``, for the time-to-impact of the polar model
    (Eq. 24-25, with the leading edge on the raceway as in ``polar-exact``);
 3. the impact along ``n̂`` (Eq. 31-38): a ball and the outer ring in one
-   direction, the elastic Lankarani-Nikravesh law (Eq. 34), impact speed
-   ``Ṙ_imp · n̂`` (Eq. 35), until the ball separates;
+   direction, impact speed ``Ṙ_imp · n̂`` (Eq. 35), with the law the hybrid
+   model of Sect. 3 picks at that speed: the elastic Lankarani-Nikravesh law
+   (Eq. 34) below Love's ``1e-5 c_0``, the indenting one (Eq. 54-58) above,
+   until the ball separates;
 
 then the ball rolls out over the trailing edge, modelled as the mirror image of
 part 1 (the central load returns as it left). Integrated with velocity Verlet,
@@ -80,7 +82,8 @@ class ReducedPassage:
 @numba.njit(cache=True)
 def _integrate(n_steps, dt, par, cos_psi, defl0, out_v, out_a):
     # par: 0 mi, 1 mo, 2 ko, 3 co, 4 ke, 5 n, 6 c, 7 ki, 8 delta, 9 R, 10 v_t, 11 t_dis,
-    #      12 t_imp, 13 v_imp, 14 n_v, 15 mb, 16 koc, 17 e, 18 a_n (ball accel along n), 19 Fr
+    #      12 t_imp, 13 v_imp, 14 n_v, 15 mb, 16 koc, 17 e, 18 a_n (ball accel along n), 19 Fr,
+    #      20 plastic (1: the impact indents, Eq. 54-58; 0: elastic, Eq. 34)
     mi, mo, ko, co, ke, n, cd, ki = par[0], par[1], par[2], par[3], par[4], par[5], par[6], par[7]
     delta, rb, vt, t_dis, t_imp = par[8], par[9], par[10], par[11], par[12]
     v_imp, n_v, mb, koc, e, a_n = par[13], par[14], par[15], par[16], par[17], par[18]
@@ -93,6 +96,10 @@ def _integrate(n_steps, dt, par, cos_psi, defl0, out_v, out_a):
     vb = v_imp
     phase = 0  # 0 rolling in, 1 flight, 2 impact, 3 rolling out
     t_sep = -1.0
+    plastic = par[20] > 0.0
+    xo_c = 0.0
+    d_max = 0.0
+    unloading = False
     nb = cos_psi.shape[0]
 
     def central(tb):
@@ -127,14 +134,24 @@ def _integrate(n_steps, dt, par, cos_psi, defl0, out_v, out_a):
             fce = 0.0
             if t >= t_c:
                 phase = 2
+                xo_c = xo  # the ring's position at the impact's start
         else:
             fce = 0.0
         fn = 0.0
         if phase == 2:
-            dimp = sb - xo * n_v
-            if dimp > 0.0:
-                rate = vb - vo * n_v
-                fn = koc * dimp ** n * (1.0 + 3.0 * (1.0 - e * e) * rate / (4.0 * v_imp))
+            dimp = sb - (xo - xo_c) * n_v
+            rate = vb - vo * n_v
+            d_p = (1.0 - e * e) * d_max if (plastic and unloading) else 0.0
+            if dimp > d_p:
+                if not plastic:
+                    fn = koc * dimp ** n * (1.0 + 3.0 * (1.0 - e * e) * rate / (4.0 * v_imp))
+                elif not unloading and rate >= 0.0:
+                    d_max = max(d_max, dimp)
+                    fn = koc * dimp ** n
+                else:
+                    unloading = True
+                    d_p = (1.0 - e * e) * d_max
+                    fn = koc * d_max ** n * ((dimp - d_p) / (d_max - d_p)) ** n
                 if fn < 0.0:
                     fn = 0.0
             elif t > t_c + 2.0 * dt:
@@ -205,7 +222,7 @@ def passage(bearing: Bearing, shaft_hz: float, radial_load: float, width: float,
         bearing.contact_damping(radial_load), bearing.inner_contact_stiffness, kin.delta,
         bearing.ball_radius, kin.tangential_speed, t_dis, t_imp, v_imp, n_vertical,
         bearing.ball_mass, bearing.outer_contact_stiffness, bearing.restitution, a_n,
-        radial_load])
+        radial_load, 1.0 if v_imp > bearing.plastic_impact_speed else 0.0])
     n_steps = int(math.ceil(duration / dt)) + 1
     out_v = np.empty(n_steps)
     out_a = np.empty(n_steps)

@@ -1,0 +1,65 @@
+# Copyright 2026 spall_estimator maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Speed of the estimator core (issue 5).
+
+Offline: the whole stream in blocks of 32768 samples, as ``spall-estimator estimate``
+feeds it (goal: 500 x real time). Online: the time to process one 1024-sample frame,
+median and 99th percentile, as the node feeds it (goal: median at most 2 ms).
+Table 1 bearing, 20 rps, a 2 mm spall, 51200 Hz; one core.
+
+Run: .venv/bin/python benchmarks/bench_estimator.py [--seconds S]
+"""
+
+import argparse
+import time
+
+import numpy as np
+from spall_estimator.config import load_config
+from spall_estimator.estimation.estimator import SpallEstimator
+from spall_estimator.simulation.simulator import BearingSimulator
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
+    parser.add_argument('--seconds', type=float, default=20.0)
+    args = parser.parse_args()
+    cfg = load_config()
+    fs = 51200.0
+    x = BearingSimulator(cfg.bearing, 2e-3, 20.0, cfg.radial_load).read(int(args.seconds * fs))
+    # warm the timing-model cache, as a running node has
+    SpallEstimator(cfg.bearing, fs, cfg.radial_load).process(x[:8192], 0.0, 20.0)
+    est = SpallEstimator(cfg.bearing, fs, cfg.radial_load)
+    start = time.process_time()
+    for k in range(0, len(x), 32768):
+        est.process(x[k:k + 32768], k / fs, 20.0)
+    offline = time.process_time() - start
+    e = est.estimate()
+    est = SpallEstimator(cfg.bearing, fs, cfg.radial_load)
+    times = []
+    for k in range(0, len(x) - 1023, 1024):
+        t0 = time.perf_counter()
+        est.process(x[k:k + 1024], k / fs, 20.0)
+        times.append(time.perf_counter() - t0)
+    times = np.array(times) * 1e3
+    print(f'{args.seconds:g} s of 51200 Hz, {e.n_passes} passages, width {e.width * 1e3:.4f} mm')
+    print(f'offline: {args.seconds / offline:8.1f} x real time')
+    print(f'online:  median {np.median(times):.3f} ms, 99th percentile '
+          f'{np.percentile(times, 99):.3f} ms, max {times.max():.3f} ms per 1024-sample frame '
+          f'(a frame lasts {1024 / fs * 1e3:.1f} ms)')
+
+
+if __name__ == '__main__':
+    main()

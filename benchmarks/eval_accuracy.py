@@ -1,0 +1,126 @@
+# Copyright 2026 spall_estimator maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Accuracy of the spall-width estimate on the project's general model (issue 5).
+
+Table 1 bearing; widths 0.75-4.5 mm; inner rings of 14.37, 40 and 110 kg (radial
+load m_i g); shaft speeds 10, 20 and 40 rps; 2 s of signal each; without noise and
+with white noise whose std is 10% of the impact peak of that run's clean signal
+(the first impact's spike, as the detector measures it on the clean run).
+For every run the same frames go through the estimator with each method; the
+table gives the mean absolute width error per method, and the worst case.
+
+Run: .venv/bin/python benchmarks/eval_accuracy.py [--seconds S] [--workers N] [--csv FILE]
+"""
+
+import argparse
+from concurrent.futures import ProcessPoolExecutor
+import csv
+import itertools
+
+import numpy as np
+from spall_estimator.estimation.estimator import SpallEstimator
+from spall_estimator.physics.bearing import Bearing
+from spall_estimator.simulation.simulator import BearingSimulator
+
+WIDTHS = (0.75e-3, 1e-3, 1.5e-3, 2e-3, 3e-3, 4.5e-3)
+MASSES = (14.37, 40.0, 110.0)
+SPEEDS = (10.0, 20.0, 40.0)
+METHODS = ('polar-exact', 'polar', 'cartesian', 'reference', 'arc')
+
+
+def run_case(case):
+    width, mass, hz, seconds = case
+    bearing = Bearing(inner_mass=mass)
+    load = mass * bearing.gravity
+    sim = BearingSimulator(bearing, width, hz, load)
+    n = int(seconds * sim.sample_rate)
+    clean = sim.read(n)
+    # the impact peak: the first impact's extreme as the detector sees it on the clean run
+    probe = SpallEstimator(bearing, sim.sample_rate, load, window_passes=10_000)
+    for k in range(0, n - 1023, 1024):
+        probe.process(clean[k:k + 1024], k / sim.sample_rate, hz)
+    peak = probe.estimate().impact_peak
+    sigma = 0.1 * (peak if np.isfinite(peak) else float(-clean.min()))
+    rng = np.random.default_rng(int(width * 1e6) + int(mass) * 7 + int(hz))
+    noisy = clean + rng.normal(0.0, sigma, n)
+    rows = []
+    for label, x in (('clean', clean), ('noisy', noisy)):
+        for method in METHODS:
+            est = SpallEstimator(bearing, sim.sample_rate, load, method=method,
+                                 window_passes=10_000)
+            for k in range(0, n - 1023, 1024):
+                est.process(x[k:k + 1024], k / sim.sample_rate, hz)
+            e = est.estimate()
+            rows.append({'width_mm': width * 1e3, 'mass_kg': mass, 'shaft_hz': hz,
+                         'noise': label, 'noise_std': sigma if label == 'noisy' else 0.0,
+                         'method': method, 'estimate_mm': e.width * 1e3,
+                         'error_pct': 100.0 * (e.width / width - 1.0),
+                         'ci_low_mm': e.ci[0] * 1e3, 'ci_high_mm': e.ci[1] * 1e3,
+                         'n_passes': e.n_passes, 'n_rejected': e.n_rejected,
+                         'flags': ' '.join(e.flags)})
+    return rows
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
+    parser.add_argument('--seconds', type=float, default=2.0)
+    parser.add_argument('--workers', type=int, default=2)
+    parser.add_argument('--csv', default=None, help='write every run to this CSV file')
+    args = parser.parse_args()
+    cases = [(w, m, s, args.seconds) for w, m, s in itertools.product(WIDTHS, MASSES, SPEEDS)]
+    with ProcessPoolExecutor(max_workers=args.workers) as pool:
+        rows = [r for batch in pool.map(run_case, cases) for r in batch]
+    if args.csv:
+        with open(args.csv, 'w', newline='') as f:
+            writer = csv.DictWriter(f, fieldnames=list(rows[0]))
+            writer.writeheader()
+            writer.writerows(rows)
+    print(f'{len(cases)} runs of {args.seconds:g} s: widths {WIDTHS[0] * 1e3:g}-'
+          f'{WIDTHS[-1] * 1e3:g} mm, inner rings {MASSES} kg, speeds {SPEEDS} rps')
+    print('runs flagged below_lower_bound (the estimator says: at most the bound) are left '
+          'out of the errors and counted; a run with no estimate counts as 100%')
+    print(f'{"method":<14}{"noise":<8}{"mean |err| %":>14}{"max |err| %":>13}'
+          f'{"flagged":>9}{"worst case":>28}')
+    for method in METHODS:
+        for label in ('clean', 'noisy'):
+            sel = [r for r in rows if r['method'] == method and r['noise'] == label]
+            flagged = [r for r in sel if 'below_lower_bound' in r['flags']]
+            sel = [r for r in sel if 'below_lower_bound' not in r['flags']]
+            errs = np.array([abs(r['error_pct']) for r in sel])
+            errs = np.where(np.isfinite(errs), errs, 100.0)
+            worst = sel[int(np.argmax(errs))]
+            where = (f"{worst['width_mm']:g} mm {worst['mass_kg']:g} kg "
+                     f"{worst['shaft_hz']:g} rps")
+            print(f'{method:<14}{label:<8}{errs.mean():>14.2f}{errs.max():>13.2f}'
+                  f'{len(flagged):>9}{where:>28}')
+    for label in ('clean', 'noisy'):
+        print(f'\npolar-exact, {label}: error % by width (rows) and inner ring / speed '
+              '(B: flagged below the lower bound)')
+        heads = [f'{m:g}kg/{s:g}' for m, s in itertools.product(MASSES, SPEEDS)]
+        print(f'{"width":>7} ' + ' '.join(f'{h:>9}' for h in heads))
+        for w in WIDTHS:
+            vals = []
+            for m, s in itertools.product(MASSES, SPEEDS):
+                r = next(r for r in rows if r['method'] == 'polar-exact' and r['noise'] == label
+                         and r['width_mm'] == w * 1e3 and r['mass_kg'] == m
+                         and r['shaft_hz'] == s)
+                flag = 'B' if 'below_lower_bound' in r['flags'] else ' '
+                vals.append(f"{r['error_pct']:>+8.2f}{flag}")
+            print(f'{w * 1e3:>6.2f}  ' + ' '.join(vals))
+
+
+if __name__ == '__main__':
+    main()

@@ -1,0 +1,178 @@
+# Copyright 2026 spall_estimator maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Estimate the spall width from a bag.
+
+Reads the ``/accel`` frames (and the shaft speed from ``/joint_states`` when the
+bag has it, else ``--shaft-hz`` or the config), runs the same streaming core the
+estimator node runs, and prints a summary, or with ``--json`` one object.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+
+import numpy as np
+
+from spall_estimator.cli.common import add_config_argument, operating_point
+from spall_estimator.errors import BagError
+from spall_estimator.estimation.estimator import DEFAULT_METHOD, ESTIMATOR_METHODS
+from spall_estimator.estimation.estimator import SpallEstimator
+from spall_estimator.transport import bags
+from spall_estimator.transport import frames as ff
+
+#: frames are joined into blocks of about this many samples for speed (same results)
+BLOCK = 32768
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """
+    Add the subcommand's arguments.
+
+    :param parser: the subcommand's parser.
+    """
+    parser.add_argument('--bag', required=True, help='rosbag2 bag to read')
+    add_config_argument(parser)
+    parser.add_argument('--topic', default=bags.ACCEL_TOPIC, help='acceleration topic')
+    parser.add_argument('--method', choices=ESTIMATOR_METHODS, default=DEFAULT_METHOD,
+                        help=f'width method (default {DEFAULT_METHOD})')
+    parser.add_argument('--window', type=int, default=0, metavar='N',
+                        help='passages in the window (default: all of the bag)')
+    parser.add_argument('--json', action='store_true', help='print one JSON object')
+
+
+class _Feeder:
+    """Joins consecutive frames of one speed into blocks and feeds the estimator."""
+
+    def __init__(self, est: SpallEstimator) -> None:
+        self.est = est
+        self.parts: list[np.ndarray] = []
+        self.t0 = 0.0
+        self.speed: float | None = None
+        self.next_seq: int | None = None
+        self.next_t = 0.0
+        self.n = 0
+        self.gaps = 0
+
+    def frame(self, frame: ff.AccelFrame, speed: float | None) -> None:
+        contiguous = (self.next_seq is not None and frame.seq == self.next_seq
+                      and abs(frame.t0 - self.next_t) < 0.5 / frame.sample_rate)
+        if self.next_seq is not None and not contiguous:
+            self.gaps += 1
+        if self.parts and (not contiguous or speed != self.speed or self.n >= BLOCK):
+            self.flush()
+        if not contiguous:
+            self.est.reset_stream()
+        if not self.parts:
+            self.t0 = frame.t0
+            self.speed = speed
+        self.parts.append(frame.samples)
+        self.n += frame.samples.size
+        self.next_seq = frame.seq + 1
+        self.next_t = frame.t0 + frame.samples.size / frame.sample_rate
+
+    def flush(self) -> None:
+        if self.parts:
+            self.est.process(np.concatenate(self.parts), self.t0, self.speed)
+        self.parts, self.n = [], 0
+
+
+def run(args: argparse.Namespace) -> int:
+    """
+    Run the subcommand.
+
+    :param args: parsed arguments.
+    :returns: the exit code.
+    """
+    config, default_hz, load = operating_point(args)
+    reader = bags.BagReader(args.bag, topic=args.topic)
+    fixed_speed = args.shaft_hz
+    speed = None if fixed_speed is None else fixed_speed
+    est = None
+    feeder = None
+    frames = bad = 0
+    rate = None
+    speed_source = 'argument' if fixed_speed is not None else None
+    for item in reader.items():
+        if isinstance(item, bags.SpeedSample):
+            if fixed_speed is None:
+                speed = item.shaft_hz
+                speed_source = bags.SPEED_TOPIC
+            continue
+        if isinstance(item, bags.BadFrame):
+            bad += 1
+            continue
+        if est is None:
+            rate = item.sample_rate
+            window = args.window if args.window > 0 else 10 ** 7
+            est = SpallEstimator(config.bearing, rate, load, method=args.method,
+                                 window_passes=window)
+            feeder = _Feeder(est)
+        if item.sample_rate != rate:
+            bad += 1
+            continue
+        if speed is None and fixed_speed is None and speed_source is None:
+            speed, speed_source = default_hz, 'config'
+        feeder.frame(item, speed)
+        frames += 1
+    if est is None:
+        raise BagError(f'{args.bag} holds no valid frame on {args.topic}'
+                       + (f' ({bad} malformed)' if bad else ''))
+    feeder.flush()
+    e = est.estimate()
+    passes = est.passes
+    result = {
+        'width_m': _num(e.width), 'width_ci_m': [_num(e.ci[0]), _num(e.ci[1])],
+        'tti_s': _num(e.tti_ad), 'n_passes': e.n_passes, 'n_rejected': e.n_rejected,
+        'method': e.method, 'flags': list(e.flags), 'shaft_hz': speed,
+        'speed_source': speed_source, 'load_n': load, 'sample_rate_hz': rate,
+        'n_frames': frames, 'n_bad_frames': bad, 'n_gaps': feeder.gaps,
+        'damage': reader.damage, 'truth': reader.truth,
+        'passes': [{'t_a': p.t_a, 't_d': p.t_d, 'tti_s': p.tti_ad, 'width_m': p.width,
+                    'flags': list(p.flags)} for p in passes],
+    }
+    if args.json:
+        print(json.dumps(result))
+    else:
+        _summary(args, result)
+    return 0
+
+
+def _num(x: float) -> float | None:
+    return None if x is None or not math.isfinite(x) else float(x)
+
+
+def _summary(args: argparse.Namespace, r: dict) -> None:
+    print(f'bag {args.bag}: {r["n_frames"]} frames at {r["sample_rate_hz"]:g} Hz, '
+          f'shaft {r["shaft_hz"]} Hz ({r["speed_source"]}), load {r["load_n"]:g} N')
+    if r['damage']:
+        print(f'  warning: {r["damage"]}')
+    if r['n_bad_frames'] or r['n_gaps']:
+        print(f'  {r["n_bad_frames"]} malformed frames skipped, {r["n_gaps"]} gaps')
+    if r['width_m'] is None:
+        print(f'  no estimate: {r["n_passes"]} passages, {r["n_rejected"]} rejected, '
+              f'flags {", ".join(r["flags"]) or "none"}')
+        return
+    lo, hi = r['width_ci_m']
+    print(f'  spall width {r["width_m"] * 1e3:.4f} mm (95% interval {lo * 1e3:.4f}-'
+          f'{hi * 1e3:.4f} mm, {r["method"]}), A-to-D {r["tti_s"] * 1e3:.4f} ms')
+    print(f'  {r["n_passes"]} passages, {r["n_rejected"]} rejected; flags: '
+          f'{", ".join(r["flags"]) or "none"}')
+    truth = r.get('truth') or {}
+    if 'width_m' in truth:
+        print(f'  simulated width {truth["width_m"] * 1e3:g} mm: error '
+              f'{100 * (r["width_m"] / truth["width_m"] - 1):+.2f}%')

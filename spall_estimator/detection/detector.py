@@ -1,0 +1,371 @@
+# Copyright 2026 spall_estimator maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Streaming detector of the de-stress (A) and impact (D) events.
+
+For every ball passage the outer ring first accelerates upwards as the ball
+unloads it (A, the de-stress maximum) and then, a time-to-impact later, is
+struck downwards by the ball's impact on the trailing edge (D, the impact's
+extreme); see Fig. 12 of the paper. The detector
+
+1. removes the slow part of the signal (offset, ring modes below ``highpass_hz``)
+   with a linear-phase FIR whose delay is compensated;
+2. measures the noise robustly (median absolute deviation) on fixed blocks of
+   the stream;
+3. takes as D the first strong negative extreme of each passage (later bounces
+   within half a ball-pass period belong to the same passage);
+4. looks for A only inside the physically possible window before D, from the
+   widest time-to-impact the spall floor allows (Eq. 45-46) to the narrowest
+   spall that disconnects (Eq. 14), as the largest maximum of a lightly
+   smoothed copy;
+5. times both to a fraction of a sample by band-limited (windowed-sinc)
+   interpolation, and rejects a passage without clear events.
+
+It depends on the physics of Fig. 12 only, not on a particular simulator, and
+gives the same events whatever the frame sizes (state is carried between
+frames; all decisions are on absolute sample indices).
+"""
+
+from __future__ import annotations
+
+from bisect import bisect_right
+from collections import deque
+from dataclasses import dataclass
+import math
+from typing import Callable
+
+import numpy as np
+import numpy.typing as npt
+from scipy import signal
+
+
+#: reason of a rejection where the de-stress runs into the impact: the flight is shorter
+#: than the sampling resolves, the spall is at its lower bound
+MERGED = 'A and D merge: the flight is too short to resolve (spall at the lower bound)'
+
+
+@dataclass(frozen=True)
+class Passage:
+    """
+    One ball passage found in the stream.
+
+    :param t_a: time of A, the de-stress maximum [s] (stream time).
+    :param t_d: time of D, the impact's extreme [s].
+    :param peak_a: acceleration at A, after the high-pass [m/s^2].
+    :param peak_d: acceleration at D, after the high-pass [m/s^2].
+    :param noise: robust noise level at the time [m/s^2].
+    :param shaft_hz: shaft speed used [Hz].
+    """
+
+    t_a: float
+    t_d: float
+    peak_a: float
+    peak_d: float
+    noise: float
+    shaft_hz: float
+
+    @property
+    def tti_ad(self) -> float:
+        """``t_D - t_A`` [s]."""
+        return self.t_d - self.t_a
+
+
+@dataclass(frozen=True)
+class Rejection:
+    """
+    A passage whose events were not clear enough to use.
+
+    :param t: time of its impact candidate [s].
+    :param reason: why it was rejected.
+    """
+
+    t: float
+    reason: str
+
+
+@dataclass(frozen=True)
+class DetectorSettings:
+    """
+    Tuning of the detector; the defaults suit any signal with the physics of Fig. 12.
+
+    :param highpass_hz: cut-off of the baseline-removing high-pass [Hz].
+    :param impact_sigma: impact threshold in noise standard deviations [1].
+    :param destress_sigma: de-stress threshold in noise standard deviations [1].
+    :param impact_fraction: impact threshold as a fraction of the recent impacts'
+        median depth [1], so ringing after an impact is not taken for one.
+    :param noise_block: samples per block of the noise estimate [1].
+    :param smooth_samples: std of the Gaussian smoothing used to find A [samples].
+    :param impact_smooth: std of the Gaussian whose smoothed copy is subtracted to
+        isolate the impacts' sharp spikes from broad pulses (de-stress, re-loading)
+        [samples].
+    """
+
+    highpass_hz: float = 400.0
+    impact_sigma: float = 5.0
+    destress_sigma: float = 2.5
+    impact_fraction: float = 0.35
+    noise_block: int = 4096
+    smooth_samples: float = 1.0
+    impact_smooth: float = 2.5
+
+
+def _lanczos_matrix(a: int, oversample: int) -> npt.NDArray[np.float64]:
+    """Weights that map samples i-a .. i+a+1 to the values on a grid from i-1 to i+1."""
+    grid = np.linspace(-1.0, 1.0, 2 * oversample + 1)
+    taps = np.arange(-a, a + 2)
+    d = grid[:, None] - taps[None, :]
+    w = np.sinc(d) * np.sinc(d / a)
+    w[np.abs(d) >= a] = 0.0
+    return w
+
+
+_LANCZOS_A = 6
+_LANCZOS_OVERSAMPLE = 32
+_LANCZOS = _lanczos_matrix(_LANCZOS_A, _LANCZOS_OVERSAMPLE)
+
+
+def _lanczos_extreme(y: npt.NDArray[np.float64], i: int, sign: float) -> tuple[float, float]:
+    """Sub-sample extreme near sample i of a band-limited signal (windowed sinc)."""
+    a = _LANCZOS_A
+    if i - a < 0 or i + a + 2 > len(y):
+        return float(i), float(y[i])
+    vals = _LANCZOS @ y[i - a:i + a + 2]
+    j = int(np.argmax(sign * vals))
+    step = 1.0 / _LANCZOS_OVERSAMPLE
+    pos = -1.0 + j * step
+    if 0 < j < len(vals) - 1:
+        y0, y1, y2 = sign * vals[j - 1], sign * vals[j], sign * vals[j + 1]
+        den = y0 - 2.0 * y1 + y2
+        pos += (0.5 * (y0 - y2) / den if den != 0.0 else 0.0) * step
+    return float(i + pos), float(vals[j])
+
+
+class EventDetector:
+    """
+    Find A and D of every ball passage in a stream of frames.
+
+    :param sample_rate: [Hz].
+    :param tti_window: function of the shaft speed [Hz] returning the physically possible
+        A-to-D times ``(min, max)`` [s].
+    :param ball_pass_hz: function of the shaft speed [Hz] returning the ball-pass
+        frequency of the outer race [Hz].
+    :param settings: tuning.
+    """
+
+    def __init__(self, sample_rate: float, tti_window: Callable[[float], tuple[float, float]],
+                 ball_pass_hz: Callable[[float], float],
+                 settings: DetectorSettings | None = None) -> None:
+        if not (sample_rate > 0.0 and math.isfinite(sample_rate)):
+            raise ValueError(f'sample rate must be a positive number of Hz, got {sample_rate!r}')
+        self.fs = float(sample_rate)
+        self.settings = settings or DetectorSettings()
+        self.tti_window = tti_window
+        self.ball_pass_hz = ball_pass_hz
+        s = self.settings
+        ntaps = int(round(2.0 * self.fs / s.highpass_hz)) | 1
+        self._hp = signal.firwin(ntaps, s.highpass_hz, pass_zero=False, fs=self.fs,
+                                 window='blackman')
+        self._delay = (ntaps - 1) // 2
+        radius = int(math.ceil(4 * s.smooth_samples))
+        k = np.arange(-radius, radius + 1)
+        self._smooth = np.exp(-0.5 * (k / s.smooth_samples) ** 2)
+        self._smooth /= self._smooth.sum()
+        self._smooth_r = radius
+        # spike filter: identity minus a Gaussian low-pass (symmetric: no timing shift)
+        radius = int(math.ceil(4 * s.impact_smooth))
+        k = np.arange(-radius, radius + 1)
+        g = np.exp(-0.5 * (k / s.impact_smooth) ** 2)
+        self._spike = -g / g.sum()
+        self._spike[radius] += 1.0
+        self._spike_r = radius
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the stream (a restart, a gap): start again at the next sample."""
+        self._raw = np.zeros(0)          # raw samples from index _raw0
+        self._raw0 = 0
+        self._y = np.zeros(0)            # high-passed samples from index _y0
+        self._y0 = None
+        self._n_in = 0                   # samples received since the reset
+        self._t_origin = None            # stream time of index 0
+        self._done = 0                   # D candidates examined up to this index
+        self._last_d = -10 ** 12         # index of the last accepted impact cluster
+        self._noise: float | None = None
+        self._noise_z = 0.0
+        self._depth_ref = 0.0
+        self._blocks: deque[tuple[int, float, float, float]] = deque(maxlen=256)
+        self._noise_next = 0              # end index of the next noise block (set below)
+        self._depths: list[float] = []
+        self._depth_median = 0.0
+        self._shaft_hz = math.nan
+
+    @property
+    def noise(self) -> float | None:
+        """Robust noise level of the latest complete block [m/s^2], or None while warming up."""
+        return self._noise
+
+    def process(self, samples: npt.ArrayLike, t0: float, shaft_hz: float
+                ) -> tuple[list[Passage], list[Rejection]]:
+        """
+        Consume one frame.
+
+        :param samples: acceleration [m/s^2], consecutive with the previous frame.
+        :param t0: stream time of the first sample [s]; only the first frame after a
+            reset sets the time origin, later frames are placed by sample count.
+        :param shaft_hz: shaft speed during the frame [Hz].
+        :returns: the passages and rejections completed by this frame.
+        """
+        x = np.asarray(samples, dtype=np.float64)
+        if self._t_origin is None:
+            self._t_origin = float(t0)
+        self._shaft_hz = float(shaft_hz)
+        self._raw = np.concatenate([self._raw, x])
+        self._n_in += x.size
+        self._filter()
+        self._update_noise()
+        return self._scan()
+
+    # ------------------------------------------------------------------ stages
+    def _filter(self) -> None:
+        n = len(self._hp)
+        if len(self._raw) < n:
+            return
+        out = np.convolve(self._raw, self._hp, mode='valid')
+        first = self._raw0 + self._delay  # index of out[0]
+        if self._y0 is None:
+            self._y0 = first
+            self._noise_next = first + self.settings.noise_block
+        self._y = np.concatenate([self._y, out])
+        keep = n - 1
+        self._raw0 += len(self._raw) - keep
+        self._raw = self._raw[-keep:]
+
+    def _update_noise(self) -> None:
+        block = self.settings.noise_block
+        if self._y0 is None:
+            return
+        end = self._y0 + len(self._y)
+        while end >= self._noise_next and self._noise_next - block >= self._y0:
+            seg = self._y[self._noise_next - block - self._y0:self._noise_next - self._y0]
+            med = np.median(seg)
+            self._noise = 1.4826 * float(np.median(np.abs(seg - med)))
+            zseg = np.convolve(seg, self._spike, mode='same')
+            self._noise_z = 1.4826 * float(np.median(np.abs(zseg - np.median(zseg))))
+            # the typical impact depth: the median over ball-pass periods of each period's
+            # deepest sample (noise-level for a healthy bearing)
+            if self._shaft_hz > 0.0:
+                period = max(int(self.fs / self.ball_pass_hz(self._shaft_hz)), 1)
+                whole = zseg[:len(zseg) // period * period]
+                if whole.size:
+                    self._depth_ref = float(np.median(-whole.reshape(-1, period).min(axis=1)))
+            # decisions use the block that ended last before the sample in question, so
+            # they do not depend on where the frames were cut
+            self._blocks.append((self._noise_next, self._noise, self._noise_z, self._depth_ref))
+            self._noise_next += block
+
+    def _scan(self) -> tuple[list[Passage], list[Rejection]]:
+        found: list[Passage] = []
+        rejected: list[Rejection] = []
+        if self._noise is None or self._y0 is None or not self._shaft_hz > 0.0:
+            self._trim()
+            return found, rejected
+        fs = self.fs
+        t_min, t_max = self.tti_window(self._shaft_hz)
+        period = 1.0 / self.ball_pass_hz(self._shaft_hz)
+        sep = int(0.5 * period * fs)
+        # look ahead far enough for the spike filter and the sub-sample interpolation
+        look = self._spike_r + 2 * _LANCZOS_A + 12
+        y = self._y
+        y0 = self._y0
+        end = y0 + len(y) - look
+        start = max(self._done, y0 + 1, y0 + int(t_max * fs) + 16)
+        if end <= start:
+            self._trim()
+            return found, rejected
+        r = self._spike_r
+        start = max(start, y0 + r + 1, self._blocks[0][0] if self._blocks else end)
+        if end <= start:
+            self._trim()
+            return found, rejected
+        lo = start - 1 - r
+        z = np.convolve(y[lo - y0:end + 1 + r - y0], self._spike, mode='valid')  # start-1..end
+        mid = z[1:-1]
+        ends = [b[0] for b in self._blocks]
+        least = min(max(self.settings.impact_sigma * max(b[2], 1e-12),
+                        self.settings.impact_fraction * b[3]) for b in self._blocks)
+        least = max(least, self.settings.impact_fraction * self._depth_median)
+        cand = np.flatnonzero((mid < -least) & (mid <= z[:-2]) & (mid < z[2:])) + start
+        for i in cand:
+            if i - self._last_d < sep:
+                continue
+            _, noise, noise_z, depth_ref = self._blocks[bisect_right(ends, i) - 1]
+            floor = max(self.settings.impact_sigma * max(noise_z, 1e-12),
+                        self.settings.impact_fraction * depth_ref)
+            floor = max(floor, self.settings.impact_fraction * self._depth_median)
+            if not z[i - start + 1] < -floor:
+                continue
+            self._last_d = i
+            passage = self._passage(i, t_min, t_max, max(noise, 1e-12))
+            if isinstance(passage, Passage):
+                found.append(passage)
+                self._depths = (self._depths + [-passage.peak_d])[-32:]
+                self._depth_median = float(np.median(self._depths))
+            else:
+                rejected.append(passage)
+        self._done = end
+        self._trim()
+        return found, rejected
+
+    def _passage(self, i_d: int, t_min: float, t_max: float, noise: float):
+        fs = self.fs
+        y = self._y
+        y0 = self._y0
+        t_origin = self._t_origin
+        r = self._spike_r
+        zs = np.convolve(y[i_d - 8 - r - y0:i_d + 8 + r + 1 - y0], self._spike, mode='valid')
+        pd, vd = _lanczos_extreme(zs, 8, -1.0)
+        t_d = t_origin + (i_d - 8 + pd) / fs
+        lo = i_d - int(math.ceil(t_max * fs)) - 2
+        hi = i_d - max(int(math.floor(t_min * fs)), 1)
+        r = self._smooth_r
+        m = 8  # margin for the interpolation around the maximum
+        if lo - r - m < y0:
+            return Rejection(t_d, 'not enough signal before the impact')
+        win = y[lo - r - m - y0:hi + r + m + 1 - y0]
+        sm = np.convolve(win, self._smooth, mode='valid')  # indices lo - m .. hi + m
+        j = m + int(np.argmax(sm[m:-m]))
+        if sm[j] < self.settings.destress_sigma * noise * 0.7:
+            return Rejection(t_d, 'no de-stress above the noise before the impact')
+        if j == len(sm) - m - 1:
+            return Rejection(t_d, MERGED)
+        if j == m:
+            return Rejection(t_d, 'the de-stress maximum lies on the edge of the window')
+        pa, va = _lanczos_extreme(sm, j, 1.0)
+        t_a = t_origin + (lo - m + pa) / fs
+        if not t_a < t_d:
+            return Rejection(t_d, 'A does not precede D')
+        return Passage(t_a=t_a, t_d=t_d, peak_a=va, peak_d=vd, noise=noise,
+                       shaft_hz=self._shaft_hz)
+
+    def _trim(self) -> None:
+        if self._y0 is None or not self._shaft_hz > 0.0:
+            return
+        keep = int((self.tti_window(self._shaft_hz)[1] + 0.01) * self.fs) + 64
+        # the open noise block must stay whole
+        keep = max(keep, self._y0 + len(self._y) - (self._noise_next - self.settings.noise_block))
+        cut = len(self._y) - keep
+        if cut > 0:
+            self._y = self._y[cut:]
+            self._y0 += cut

@@ -1,0 +1,422 @@
+# Copyright 2026 spall_estimator maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Spall width from measured A-to-D times: the timing model and the windowed estimate.
+
+What a sensor measures is the time from A (the de-stress maximum) to D (the
+impact's extreme); the paper's expressions give the time-to-impact from B
+(disconnection) to C (start of the impact). Following Sect. 2.4 the two
+differ by two short segments: A-B, where the outer ring's jerk vanishes just
+before the ball leaves both raceways, and C-D, the rise of the impact force to
+its peak (a part of the impact's contact time). Both are taken from the
+reduced model of Sect. 2.3 (the outer ring driven by the closed-form ball
+trajectory, Eq. 26-38) at the operating point, so the forward model of a
+passage is ``t_AD(Δs) = t_BC(Δs; method) + (t_B - t_A) + (t_D - t_C)``, and the
+width of a measured time is its inverse, tabulated once per operating point.
+
+The windowed estimate is the median of the last passages' widths with a 95%
+distribution-free interval for the median (order statistics of the binomial).
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from dataclasses import dataclass, field
+from functools import lru_cache
+import math
+from typing import Iterable
+
+import numpy as np
+import numpy.typing as npt
+
+from spall_estimator.detection.detector import DetectorSettings, EventDetector, MERGED
+from spall_estimator.detection.detector import Passage, Rejection
+from spall_estimator.errors import DomainError
+from spall_estimator.physics import closed_form as cf
+from spall_estimator.physics.bearing import Bearing
+from spall_estimator.physics.reduced_model import passage as reduced_passage
+
+#: methods the estimator offers; ``polar-exact`` is its default (see README)
+ESTIMATOR_METHODS = cf.METHODS
+DEFAULT_METHOD = 'polar-exact'
+
+FLAG_BELOW_BOUND = 'below_lower_bound'
+FLAG_BEYOND_FLOOR = 'beyond_floor_limit'
+FLAG_SPEED_MISSING = 'speed_missing'
+FLAG_SPEED_RANGE = 'speed_out_of_range'
+FLAG_LOAD_RANGE = 'load_out_of_range'
+FLAG_FEW = 'few_passes'
+
+SPEED_RANGE_HZ = (0.5, 500.0)
+
+
+def _segments(bearing: Bearing, shaft_hz: float, load: float, width: float
+              ) -> tuple[float, float]:
+    """(t_B - t_A, t_D - t_C) of the reduced model's passage [s]."""
+    t_imp = float(cf.tti_from_width(bearing, width, shaft_hz, load, 'polar-exact'))
+    dt = 0.1e-6
+    resp = reduced_passage(bearing, shaft_hz, load, width,
+                           duration=cf.disconnection_time(bearing, shaft_hz, load)
+                           + t_imp + 200e-6, dt=dt)
+    a = resp.acceleration
+    n_c = int(resp.t_impact / dt)
+
+    def refine(i: int, sign: float) -> float:
+        if 0 < i < len(a) - 1:
+            y0, y1, y2 = sign * a[i - 1], sign * a[i], sign * a[i + 1]
+            den = y0 - 2 * y1 + y2
+            return (i + (0.5 * (y0 - y2) / den if den else 0.0)) * dt
+        return i * dt
+
+    # D: the extreme of the impact itself, its first minimum after the contact starts
+    # (not the slower re-loading as the ball rolls out)
+    tail = a[n_c:]
+    dips = np.flatnonzero((tail[1:-1] < tail[:-2]) & (tail[1:-1] <= tail[2:])) + 1
+    i_d = int(dips[0]) if dips.size else int(np.argmin(tail))
+    t_a = refine(int(np.argmax(a[:n_c])), 1.0)
+    t_d = refine(n_c + i_d, -1.0)
+    return resp.t_disconnect - t_a, t_d - resp.t_impact
+
+
+@dataclass(frozen=True)
+class TimingModel:
+    """
+    A-to-D time against spall width at one operating point, for one method.
+
+    :param bearing: the bearing.
+    :param shaft_hz: shaft speed [Hz].
+    :param radial_load: radial load [N].
+    :param method: width expression for B-to-C.
+    :param widths: tabulated widths [m], from the lower bound to the floor limit.
+    :param tti_ad: forward model ``t_AD`` at those widths [s], increasing.
+    :param t_floor: time-to-impact at which the ball reaches the floor [s].
+    """
+
+    bearing: Bearing
+    shaft_hz: float
+    radial_load: float
+    method: str
+    widths: npt.NDArray[np.float64] = field(repr=False)
+    tti_ad: npt.NDArray[np.float64] = field(repr=False)
+    lower_bound: float
+    floor_width: float
+
+    @property
+    def window(self) -> tuple[float, float]:
+        """Physically possible A-to-D times ``(min, max)`` [s]."""
+        return float(self.tti_ad[0]), float(self.tti_ad[-1])
+
+    def width(self, tti_ad: float) -> tuple[float, tuple[str, ...]]:
+        """
+        Width of one measured A-to-D time.
+
+        :param tti_ad: ``t_D - t_A`` [s].
+        :returns: ``(width [m], flags)``; below the narrowest disconnecting spall the
+            width is the lower bound (an upper limit), beyond the floor limit it is
+            the floor limit (a lower limit).
+        """
+        if tti_ad < self.tti_ad[0]:
+            return self.lower_bound, (FLAG_BELOW_BOUND,)
+        if tti_ad > self.tti_ad[-1]:
+            return self.floor_width, (FLAG_BEYOND_FLOOR,)
+        return float(np.interp(tti_ad, self.tti_ad, self.widths)), ()
+
+
+@lru_cache(maxsize=64)
+def timing_model(bearing: Bearing, shaft_hz: float, radial_load: float,
+                 method: str = DEFAULT_METHOD) -> TimingModel:
+    """
+    Tabulate the forward model of an operating point (cached).
+
+    :param bearing: the bearing.
+    :param shaft_hz: shaft speed [Hz].
+    :param radial_load: radial load [N].
+    :param method: one of :data:`ESTIMATOR_METHODS`.
+    :returns: the table.
+    """
+    if method not in ESTIMATOR_METHODS:
+        known = ', '.join(ESTIMATOR_METHODS)
+        raise ValueError(f'unknown method {method!r}: use one of {known}')
+    lb = cf.lower_bound(bearing, shaft_hz, radial_load)
+    try:
+        w_floor = cf.floor_limit(bearing, shaft_hz, radial_load, method='cartesian')
+    except DomainError:
+        w_floor = 20.0 * lb
+    w_floor = min(w_floor, 0.9 * bearing.ball_diameter * 2.0)
+    # the segments A-B and C-D vary slowly with the width: a coarse grid, interpolated
+    coarse = lb + (w_floor - lb) * np.linspace(0.0, 1.0, 14) ** 1.5
+    coarse[0] = lb * 1.02
+    seg = np.array([sum(_segments(bearing, shaft_hz, radial_load, w)) for w in coarse])
+    fine = lb + (w_floor - lb) * np.linspace(0.0, 1.0, 240) ** 1.5
+    fine[0] = lb
+    t_bc = np.asarray(cf.tti_from_width(bearing, fine, shaft_hz, radial_load, method),
+                      dtype=float)
+    t_ad = t_bc + np.interp(fine, coarse, seg)
+    # the table starts at the narrowest spall the method lets disconnect (its t_BC > 0;
+    # Eq. 14 for the Cartesian forms, a little wider for polar-exact) and must increase
+    start = int(np.argmax(t_bc > 0.0)) - 1 if np.any(t_bc > 0.0) else 0
+    start = max(start, 0)
+    w_tab, t_tab = [fine[start]], [t_ad[start]]
+    for w, t in zip(fine[start + 1:], t_ad[start + 1:]):
+        if t > t_tab[-1]:
+            w_tab.append(w)
+            t_tab.append(t)
+    return TimingModel(bearing, float(shaft_hz), float(radial_load), method,
+                       np.array(w_tab), np.array(t_tab), float(w_tab[0]), float(w_tab[-1]))
+
+
+@dataclass(frozen=True)
+class PassageEstimate:
+    """
+    One passage and its width.
+
+    :param t_a: time of A [s].
+    :param t_d: time of D [s].
+    :param width: spall width [m].
+    :param flags: flags of this passage.
+    :param shaft_hz: speed used [Hz].
+    :param peak_a: de-stress amplitude [m/s^2].
+    :param peak_d: impact amplitude (its sharp part) [m/s^2].
+    """
+
+    t_a: float
+    t_d: float
+    width: float
+    flags: tuple[str, ...]
+    shaft_hz: float
+    peak_a: float = math.nan
+    peak_d: float = math.nan
+
+    @property
+    def tti_ad(self) -> float:
+        """``t_D - t_A`` [s]."""
+        return self.t_d - self.t_a
+
+
+@dataclass(frozen=True)
+class Estimate:
+    """
+    The windowed estimate.
+
+    :param width: median width [m] (NaN before the first passage).
+    :param ci: 95% interval of the median [m].
+    :param tti_ad: median A-to-D time [s].
+    :param n_passes: passages in the window.
+    :param n_rejected: passages rejected since the start.
+    :param method: width method.
+    :param flags: flags that hold now.
+    :param impact_peak: median depth of the impacts' sharp part [m/s^2].
+    """
+
+    width: float
+    ci: tuple[float, float]
+    tti_ad: float
+    n_passes: int
+    n_rejected: int
+    method: str
+    flags: tuple[str, ...]
+    impact_peak: float = math.nan
+
+
+def median_interval(values: Iterable[float], level: float = 0.95) -> tuple[float, float, float]:
+    """
+    Median and a distribution-free confidence interval for it.
+
+    :param values: samples.
+    :param level: confidence level; only 0.95 is tabulated by the normal quantile 1.96.
+    :returns: ``(median, low, high)``; for fewer than 6 values the interval is the range.
+    """
+    x = np.sort(np.asarray(list(values), dtype=float))
+    n = x.size
+    if n == 0:
+        return math.nan, math.nan, math.nan
+    med = float(np.median(x))
+    if n < 6:
+        return med, float(x[0]), float(x[-1])
+    z = 1.959963984540054 if level == 0.95 else 1.959963984540054
+    k = int(math.floor((n - z * math.sqrt(n)) / 2.0))
+    k = max(k, 0)
+    return med, float(x[k]), float(x[n - 1 - k])
+
+
+class SpallEstimator:
+    """
+    The streaming estimator the node and the command line share.
+
+    :param bearing: the bearing.
+    :param sample_rate: expected sample rate [Hz].
+    :param radial_load: radial load [N].
+    :param method: one of :data:`ESTIMATOR_METHODS`.
+    :param window_passes: passages in the sliding window.
+    :param window_seconds: also drop passages older than this [s]; 0 for no limit.
+    :param settings: detector tuning.
+    """
+
+    def __init__(self, bearing: Bearing, sample_rate: float, radial_load: float,
+                 method: str = DEFAULT_METHOD, window_passes: int = 100,
+                 window_seconds: float = 0.0, settings: DetectorSettings | None = None) -> None:
+        if method not in ESTIMATOR_METHODS:
+            known = ', '.join(ESTIMATOR_METHODS)
+            raise ValueError(f'unknown method {method!r}: use one of {known}')
+        if window_passes < 1:
+            raise ValueError(f'window_passes must be at least 1, got {window_passes!r}')
+        self.bearing = bearing
+        self.method = method
+        self.sample_rate = float(sample_rate)
+        self.radial_load = float(radial_load)
+        self.window_seconds = float(window_seconds)
+        self._window: deque[PassageEstimate] = deque(maxlen=int(window_passes))
+        self._recent: deque[bool] = deque(maxlen=int(window_passes))  # merged or not
+        self.n_rejected = 0
+        self.rejections: deque[Rejection] = deque(maxlen=100)
+        self._flags: set[str] = set()
+        self._speed_hz = math.nan
+        self._detector = EventDetector(self.sample_rate, self._tti_window,
+                                       bearing.ball_pass_frequency_outer, settings)
+        self._check_load(radial_load)
+
+    # ------------------------------------------------------------ operating point
+    def _check_load(self, load: float) -> None:
+        ok = math.isfinite(load) and 0.0 < load < 1e7
+        if ok:
+            try:
+                self.bearing.load_distribution(load)
+            except ValueError:
+                ok = False
+        self._flags.discard(FLAG_LOAD_RANGE)
+        if not ok:
+            self._flags.add(FLAG_LOAD_RANGE)
+
+    def set_radial_load(self, load: float) -> None:
+        """
+        Change the radial load used from the next frame on.
+
+        :param load: radial load [N].
+        """
+        self.radial_load = float(load)
+        self._check_load(self.radial_load)
+
+    def set_method(self, method: str) -> None:
+        """
+        Change the width method (the window keeps its times, widths are recomputed).
+
+        :param method: one of :data:`ESTIMATOR_METHODS`.
+        """
+        if method not in ESTIMATOR_METHODS:
+            raise ValueError(f'unknown method {method!r}')
+        self.method = method
+        old = list(self._window)
+        self._window.clear()
+        for p in old:
+            self._window.append(self._estimate_passage(p.t_a, p.t_d, p.shaft_hz, p.peak_a,
+                                                       p.peak_d))
+
+    def _model(self, shaft_hz: float) -> TimingModel:
+        # quantise the speed to 0.05% so slow drifts reuse the cached tables
+        q = float(f'{shaft_hz:.4g}')
+        return timing_model(self.bearing, q, self.radial_load, self.method)
+
+    def _tti_window(self, shaft_hz: float) -> tuple[float, float]:
+        lo, hi = self._model(shaft_hz).window
+        # the detector searches a little wider than the physics allows, to see what is out
+        return max(0.0, 0.5 * lo), 1.2 * hi + 100e-6
+
+    def _estimate_passage(self, t_a: float, t_d: float, shaft_hz: float,
+                          peak_a: float = math.nan, peak_d: float = math.nan
+                          ) -> PassageEstimate:
+        width, flags = self._model(shaft_hz).width(t_d - t_a)
+        return PassageEstimate(t_a, t_d, width, flags, shaft_hz, peak_a, peak_d)
+
+    # --------------------------------------------------------------- streaming
+    def reset_stream(self) -> None:
+        """Break the sample timeline (a gap, a restart): events restart at the next frame."""
+        self._detector.reset()
+
+    def process(self, samples: npt.ArrayLike, t0: float, shaft_hz: float | None
+                ) -> list[PassageEstimate]:
+        """
+        Consume one frame.
+
+        :param samples: acceleration [m/s^2].
+        :param t0: time of the first sample [s].
+        :param shaft_hz: shaft speed [Hz], or None when unknown.
+        :returns: the passages completed by this frame.
+        """
+        for flag in (FLAG_SPEED_MISSING, FLAG_SPEED_RANGE):
+            self._flags.discard(flag)
+        if shaft_hz is None or not math.isfinite(shaft_hz):
+            self._flags.add(FLAG_SPEED_MISSING)
+            self._detector.reset()
+            return []
+        if not SPEED_RANGE_HZ[0] <= shaft_hz <= SPEED_RANGE_HZ[1]:
+            self._flags.add(FLAG_SPEED_RANGE)
+            self._detector.reset()
+            return []
+        if FLAG_LOAD_RANGE in self._flags:
+            self._detector.reset()
+            return []
+        self._speed_hz = float(shaft_hz)
+        found, rejected = self._detector.process(samples, t0, float(shaft_hz))
+        self.n_rejected += len(rejected)
+        self.rejections.extend(rejected)
+        self._recent.extend(r.reason == MERGED for r in rejected)
+        self._recent.extend(False for _ in found)
+        out = [self._estimate_passage(p.t_a, p.t_d, p.shaft_hz, p.peak_a, p.peak_d)
+               for p in found]
+        self._window.extend(out)
+        if self.window_seconds > 0 and self._window:
+            newest = self._window[-1].t_d
+            while self._window and newest - self._window[0].t_d > self.window_seconds:
+                self._window.popleft()
+        return out
+
+    @property
+    def passes(self) -> list[PassageEstimate]:
+        """Passages in the window, oldest first."""
+        return list(self._window)
+
+    def estimate(self) -> Estimate:
+        """
+        Compute the current windowed estimate.
+
+        :returns: median width, its 95% interval, median A-to-D time, counts and flags.
+        """
+        widths = [p.width for p in self._window]
+        med, lo, hi = median_interval(widths)
+        tti = float(np.median([p.tti_ad for p in self._window])) if widths else math.nan
+        flags = set(self._flags)
+        if self._recent and sum(self._recent) > len(self._recent) / 2:
+            # most passages are too short to resolve: the spall is at most the lower bound
+            bound = self._model(self._speed_hz).lower_bound if self._speed_hz > 0 else math.nan
+            flags.add(FLAG_BELOW_BOUND)
+            return Estimate(bound, (0.0, bound), tti, len(widths), self.n_rejected,
+                            self.method, tuple(sorted(flags)), self._impact_peak())
+        if len(widths) < 6:
+            flags.add(FLAG_FEW)
+        if widths:
+            n = len(widths)
+            for flag in (FLAG_BELOW_BOUND, FLAG_BEYOND_FLOOR):
+                if sum(flag in p.flags for p in self._window) > n / 2:
+                    flags.add(flag)
+        return Estimate(med, (lo, hi), tti, len(widths), self.n_rejected, self.method,
+                        tuple(sorted(flags)), self._impact_peak())
+
+    def _impact_peak(self) -> float:
+        peaks = [-p.peak_d for p in self._window if math.isfinite(p.peak_d)]
+        return float(np.median(peaks)) if peaks else math.nan
+
+
+__all__ = ['DEFAULT_METHOD', 'ESTIMATOR_METHODS', 'Estimate', 'PassageEstimate',
+           'SpallEstimator', 'TimingModel', 'median_interval', 'timing_model', 'Passage']

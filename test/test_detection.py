@@ -1,0 +1,160 @@
+# Copyright 2026 spall_estimator maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""The streaming event detector: truth from the models, an analytic signal, chunking."""
+
+import numpy as np
+from numpy.testing import assert_allclose
+import pytest
+from spall_estimator.detection.detector import EventDetector
+from spall_estimator.estimation.estimator import SpallEstimator
+from spall_estimator.physics.bearing import Bearing
+from spall_estimator.simulation.sensor import Decimator, SensorOptions
+from spall_estimator.simulation.simulator import BearingSimulator
+
+B = Bearing()
+F = B.inner_ring_weight
+FS = 51200.0
+
+
+def detect(x, frame=1024, hz=20.0, bearing=B, load=F):
+    est = SpallEstimator(bearing, FS, load, window_passes=100000)
+    out = []
+    for k in range(0, len(x), frame):
+        out += est.process(x[k:k + frame], k / FS, hz)
+    return est, out
+
+
+@pytest.fixture(scope='module')
+def general_2mm():
+    sim = BearingSimulator(B, 2e-3, 20.0, F)
+    x = sim.read(int(0.5 * FS))
+    return x, sim.drain_events()
+
+
+def test_events_match_the_model_truth(general_2mm):
+    x, events = general_2mm
+    _, passes = detect(x)
+    entries = sorted(e.time for e in events if e.kind == 'entry')
+    assert len(passes) >= len(entries) - 7  # the first 80 ms measure the noise
+    for p in passes:
+        ball_events = [e for e in events if e.time < p.t_d + 1e-3 and e.time > p.t_a - 1e-3]
+        b = min((e.time for e in ball_events if e.kind == 'disconnect'),
+                key=lambda t: abs(t - p.t_a))
+        c = min((e.time for e in ball_events if e.kind == 'impact'),
+                key=lambda t: abs(t - p.t_d))
+        # A: the de-stress maximum, just before disconnection (Sect. 2.4)
+        assert -30e-6 < p.t_a - b < 5e-6
+        # D: the first impact's extreme, just after contact starts
+        assert 0.0 < p.t_d - c < 45e-6
+
+
+def test_frame_boundaries_do_not_matter(general_2mm):
+    x, _ = general_2mm
+    _, whole = detect(x, frame=len(x))
+    for frame in (7, 1000, 4096):
+        _, parts = detect(x, frame=frame)
+        assert len(parts) == len(whole)
+        assert_allclose([p.t_a for p in parts], [p.t_a for p in whole], rtol=0, atol=1e-9)
+        assert_allclose([p.t_d for p in parts], [p.t_d for p in whole], rtol=0, atol=1e-9)
+
+
+def synthetic(t_a, t_d, period, duration, amp_a=6.0, amp_d=10.0, noise=0.0, seed=0):
+    """
+    Build a signal with the physics of Fig. 12 and nothing else.
+
+    Each passage: a smooth positive de-stress peaking at t_a (a raised cosine, 160 us
+    wide) and a sharp negative impact peaking at t_d (a half sine, 30 us), computed at
+    16 times the rate and decimated with an anti-aliasing filter.
+    """
+    up = 16
+    fine = np.arange(int(duration * FS * up)) / (FS * up)
+    x = np.zeros_like(fine)
+    for k in range(int(duration / period)):
+        ta, td = t_a + k * period, t_d + k * period
+        u = (fine - ta) / 80e-6
+        x += np.where(np.abs(u) < 1, amp_a * 0.5 * (1 + np.cos(np.pi * u)), 0.0)
+        v = (fine - td + 15e-6) / 30e-6
+        x -= np.where((v > 0) & (v < 1), amp_d * np.sin(np.pi * v), 0.0)
+    # cell averages of the fine signal, then the project's decimator (as a DAQ would)
+    cells = x.reshape(-1, up // 4).mean(axis=1)
+    dec = Decimator(4)
+    n = len(cells) // 4 - 64
+    y = dec.process(cells[:dec.needed(n)], n)
+    return y + np.random.default_rng(seed).normal(0.0, noise, n)
+
+
+def test_analytic_fig12_signal_timing():
+    period = 1.0 / B.ball_pass_frequency_outer(20.0)
+    t_a, t_d = 5.0123e-3, 5.6071e-3
+    y = synthetic(t_a, t_d, period, 0.5)
+    det = EventDetector(FS, lambda hz: (0.0, 3e-3), B.ball_pass_frequency_outer)
+    found = []
+    for k in range(0, len(y), 1024):
+        found += det.process(y[k:k + 1024], k / FS, 20.0)[0]
+    assert len(found) >= 30
+    k0 = [round((p.t_a - t_a) / period) for p in found]
+    assert_allclose([p.t_a - t_a - k * period for p, k in zip(found, k0)], 0.0, atol=1.5e-6)
+    assert_allclose([p.t_d - t_d - k * period for p, k in zip(found, k0)], 0.0, atol=1.5e-6)
+    # with noise at 10% of the impact peak (as the detector sees it), the median A-to-D
+    # time stays within 0.5%
+    peak = float(np.median([-p.peak_d for p in found]))
+    noisy = synthetic(t_a, t_d, period, 0.5, noise=0.1 * peak, seed=5)
+    det.reset()
+    found = []
+    for k in range(0, len(noisy), 1024):
+        found += det.process(noisy[k:k + 1024], k / FS, 20.0)[0]
+    assert len(found) >= 30
+    assert_allclose(np.median([p.tti_ad for p in found]), t_d - t_a, rtol=0.005)
+
+
+def test_reduced_model_signal_is_detected_too():
+    x = BearingSimulator(B, 3e-3, 20.0, F, model='reduced').read(int(0.5 * FS))
+    est, passes = detect(x)
+    assert len(passes) >= 30
+    assert_allclose(est.estimate().width, 3e-3, rtol=0.02)
+
+
+@pytest.mark.parametrize('sensor', [SensorOptions(offset=5.0),
+                                    SensorOptions(resonance_hz=8000.0, resonance_damping=0.05),
+                                    SensorOptions(noise_std=1.0, offset=-2.0,
+                                                  resonance_hz=12000.0,
+                                                  resonance_damping=0.1)])
+def test_sensor_options(sensor):
+    x = BearingSimulator(B, 2e-3, 20.0, F, sensor=sensor, seed=3).read(int(1.0 * FS))
+    est, passes = detect(x)
+    assert len(passes) >= 60
+    assert_allclose(est.estimate().width, 2e-3, rtol=0.05)
+
+
+def test_healthy_bearing_gives_no_passage():
+    x = BearingSimulator(B, 0.0, 20.0, F, sensor=SensorOptions(noise_std=0.5),
+                         seed=1).read(int(1.0 * FS))
+    est, passes = detect(x)
+    assert passes == []
+    e = est.estimate()
+    assert np.isnan(e.width) and 'few_passes' in e.flags
+
+
+def test_missing_or_absurd_speed_is_flagged(general_2mm):
+    x, _ = general_2mm
+    est = SpallEstimator(B, FS, F)
+    assert est.process(x[:4096], 0.0, None) == []
+    assert 'speed_missing' in est.estimate().flags
+    assert est.process(x[4096:8192], 0.08, 1e5) == []
+    assert 'speed_out_of_range' in est.estimate().flags
+    for k in range(8192, len(x), 1024):
+        est.process(x[k:k + 1024], k / FS, 20.0)
+    e = est.estimate()
+    assert 'speed_missing' not in e.flags and e.n_passes > 10

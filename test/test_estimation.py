@@ -1,0 +1,143 @@
+# Copyright 2026 spall_estimator maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""Estimation: timing model, interval, accuracy on the general model, the estimate command."""
+
+import json
+import math
+import subprocess
+
+from conftest import executable
+import numpy as np
+from numpy.testing import assert_allclose
+import pytest
+from spall_estimator.estimation.estimator import _segments, median_interval, SpallEstimator
+from spall_estimator.estimation.estimator import timing_model
+from spall_estimator.physics import closed_form as cf
+from spall_estimator.physics.bearing import Bearing
+from spall_estimator.simulation.sensor import SensorOptions
+from spall_estimator.simulation.simulator import BearingSimulator
+
+B = Bearing()
+F = B.inner_ring_weight
+FS = 51200.0
+
+
+def test_timing_model_is_the_closed_form_plus_the_segments():
+    model = timing_model(B, 20.0, F)
+    for width in (1e-3, 2e-3, 3.5e-3):
+        ab, cd = _segments(B, 20.0, F, width)
+        # Sect. 2.4: A comes just before B; the impact force peaks some 15-25 us after C
+        assert 0.0 < ab < 10e-6 and 10e-6 < cd < 30e-6
+        t_ad = cf.tti_from_width(B, width, 20.0, F, 'polar-exact') + ab + cd
+        w, flags = model.width(t_ad)
+        assert flags == ()
+        assert_allclose(w, width, rtol=2e-3)
+    lo, hi = model.window
+    assert model.width(0.5 * lo) == (model.lower_bound, ('below_lower_bound',))
+    assert model.width(2.0 * hi)[1] == ('beyond_floor_limit',)
+    assert model.lower_bound >= cf.lower_bound(B, 20.0, F)
+
+
+def test_median_interval_covers_the_median():
+    rng = np.random.default_rng(0)
+    hits = 0
+    for _ in range(400):
+        _, lo, hi = median_interval(rng.normal(size=50))
+        hits += lo <= 0.0 <= hi
+    # a 95% interval: the binomial spread of 400 trials is about 1.1%
+    assert 0.92 <= hits / 400 <= 0.985
+    assert median_interval([3.0, 1.0, 2.0]) == (2.0, 1.0, 3.0)
+    assert all(math.isnan(v) for v in median_interval([]))
+
+
+def run_estimator(bearing, width, hz, load, method='polar-exact', noise=0.0, seconds=1.0):
+    sim = BearingSimulator(bearing, width, hz, load, sensor=SensorOptions(noise_std=noise),
+                           seed=11)
+    est = SpallEstimator(bearing, FS, load, method=method, window_passes=100000)
+    for frame in sim.frames(1024, int(seconds * FS / 1024)):
+        est.process(frame.samples, frame.t0, hz)
+    return est.estimate()
+
+
+CASES = [(2e-3, 14.37, 20.0), (1e-3, 40.0, 20.0), (3e-3, 110.0, 40.0), (4.5e-3, 40.0, 10.0),
+         (1.5e-3, 14.37, 40.0), (0.75e-3, 14.37, 10.0)]
+
+
+@pytest.mark.parametrize('noise_fraction, mean_bound', [(0.0, 0.02), (0.1, 0.05)])
+def test_accuracy_on_the_general_model(noise_fraction, mean_bound):
+    """A subset of benchmarks/eval_accuracy.py: mean error 2% clean, 5% with noise."""
+    errors = []
+    for width, mass, hz in CASES:
+        bearing = Bearing(inner_mass=mass)
+        load = mass * 9.81
+        # noise: a fraction of the impact peak, as the detector sees it on the clean signal
+        clean = run_estimator(bearing, width, hz, load, seconds=0.5)
+        noise = noise_fraction * clean.impact_peak if noise_fraction else 0.0
+        e = run_estimator(bearing, width, hz, load, noise=noise)
+        assert e.flags == (), (width, mass, hz, e.flags)
+        assert e.ci[0] <= e.width <= e.ci[1]
+        assert e.n_passes > 0.7 * bearing.ball_pass_frequency_outer(hz)
+        errors.append(abs(e.width / width - 1.0))
+    assert np.mean(errors) < mean_bound, errors
+    assert max(errors) < 1.5 * mean_bound, errors
+
+
+def test_load_aware_beats_the_literature_expression():
+    bearing = Bearing(inner_mass=110.0)
+    exact = run_estimator(bearing, 2e-3, 20.0, 110 * 9.81)
+    eq12 = run_estimator(bearing, 2e-3, 20.0, 110 * 9.81, method='reference')
+    assert abs(exact.width / 2e-3 - 1) < 0.02
+    assert abs(eq12.width / 2e-3 - 1) > 5 * abs(exact.width / 2e-3 - 1)
+
+
+@pytest.fixture(scope='module')
+def bag(tmp_path_factory):
+    out = tmp_path_factory.mktemp('est') / 'bag'
+    result = subprocess.run([str(executable('spall-estimator')), 'simulate', '--width', '0.003',
+                             '--duration', '1.0', '--out', str(out), '--start-stamp', '10',
+                             '--quiet'], capture_output=True, text=True, timeout=300)
+    assert result.returncode == 0, result.stderr
+    return out
+
+
+def test_estimate_command_json(bag):
+    result = subprocess.run([str(executable('spall-estimator')), 'estimate', '--bag', str(bag),
+                             '--json'], capture_output=True, text=True, timeout=300)
+    assert result.returncode == 0, result.stderr
+    out = json.loads(result.stdout)
+    for key in ('width_m', 'width_ci_m', 'tti_s', 'n_passes', 'n_rejected', 'method', 'flags',
+                'passes'):
+        assert key in out
+    assert_allclose(out['width_m'], 3e-3, rtol=0.02)
+    assert out['speed_source'] == '/joint_states' and out['method'] == 'polar-exact'
+    assert len(out['width_ci_m']) == 2 and out['width_ci_m'][0] <= out['width_m']
+    p = out['passes'][0]
+    assert set(p) >= {'t_a', 't_d', 'tti_s', 'width_m'}
+    assert 10.0 < p['t_a'] < p['t_d'] < 11.0
+    assert_allclose(p['tti_s'], p['t_d'] - p['t_a'], rtol=1e-9)
+    cart = json.loads(subprocess.run(
+        [str(executable('spall-estimator')), 'estimate', '--bag', str(bag), '--json',
+         '--method', 'cartesian', '--shaft-hz', '20.0'], capture_output=True, text=True,
+        timeout=300).stdout)
+    assert cart['speed_source'] == 'argument' and cart['tti_s'] == out['tti_s']
+    assert cart['width_m'] < out['width_m']
+
+
+def test_estimate_command_errors(tmp_path):
+    result = subprocess.run([str(executable('spall-estimator')), 'estimate', '--bag',
+                             str(tmp_path / 'none')], capture_output=True, text=True,
+                            timeout=120)
+    assert result.returncode == 2 and 'no bag at' in result.stderr
+    assert len(result.stderr.strip().splitlines()) == 1
