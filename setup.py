@@ -39,6 +39,8 @@ setup(
     entry_points={
         'console_scripts': [
             'spall-estimator = spall_estimator.cli.main:main',
+            'simulator = spall_estimator.nodes.simulator:main',
+            'estimator = spall_estimator.nodes.estimator:main',
             'replay = spall_estimator.nodes.replay:main',
             'record = spall_estimator.nodes.record:main',
         ],

@@ -7,4 +7,4 @@ bash "$root/scripts/setup.sh"
 # shellcheck source=scripts/ros_env.sh
 source "$root/scripts/ros_env.sh"
 cd "$root"
-exec "$root/.venv/bin/spall-estimator" theory --width 0.002 "$@"
+exec "$root/.venv/bin/spall-estimator" demo "$@"

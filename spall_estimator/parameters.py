@@ -166,3 +166,54 @@ OPERATING_PARAMS: tuple[ParamSpec, ...] = (
     _pos('radial_load', 'Total static radial load carried by the balls, including the '
          "inner ring's weight [N].", 1e7, read_only=False),
 )
+
+#: the simulator node's own parameters (beyond the bearing block and the operating point)
+SIMULATOR_PARAMS: tuple[ParamSpec, ...] = (
+    ParamSpec('sample_rate', float, 'Output sample rate [Hz].', minimum=1000.0,
+              maximum=1e6, read_only=True),
+    ParamSpec('frame_size', int, 'Samples per published frame [1].', minimum=1,
+              maximum=1_000_000, read_only=True),
+    ParamSpec('spall.width', float, 'Simulated spall width, the distance between the '
+              "edges' centres; 0 for a healthy bearing [m].", minimum=0.0, maximum=0.02),
+    ParamSpec('model', str, 'Simulation model: general (multi-body, Sect. 3) or reduced '
+              '(Sect. 2.3).', choices=('general', 'reduced'), read_only=True),
+    ParamSpec('noise.std', float, 'White sensor noise standard deviation [m/s^2].',
+              minimum=0.0, maximum=1e4),
+    ParamSpec('seed', int, 'Seed of the noise generator [1].', minimum=0,
+              maximum=2 ** 31 - 1, read_only=True),
+    ParamSpec('realtime', bool, 'Pace frames to the clock (true) or publish as fast as '
+              'possible (false).', read_only=True),
+    ParamSpec('hardware_id', str, 'Identifier of the simulated bearing.', read_only=True),
+)
+
+#: the estimator node's own parameters
+ESTIMATOR_PARAMS: tuple[ParamSpec, ...] = (
+    ParamSpec('sample_rate', float, 'Expected sample rate of the frames [Hz]; frames at '
+              'another rate are dropped and reported.', minimum=1000.0, maximum=1e6,
+              read_only=True),
+    ParamSpec('speed.source', str, "Where the shaft speed comes from: 'joint_states' or "
+              "'parameter' (shaft_speed).", choices=('joint_states', 'parameter')),
+    ParamSpec('speed.joint_name', str, 'Joint of joint_states whose velocity is the shaft '
+              'speed [name].'),
+    ParamSpec('method', str, 'Width expression for the time-to-impact.',
+              choices=('polar-exact', 'polar', 'cartesian', 'cartesian-approx', 'reference',
+                       'arc')),
+    ParamSpec('window.passes', int, 'Passages in the sliding window [1].', minimum=1,
+              maximum=100_000, read_only=True),
+    ParamSpec('health.warn_width', float, 'Spall width from which the estimate is a WARN '
+              '[m]; below health.error_width.', minimum=0.0, maximum=0.1),
+    ParamSpec('health.error_width', float, 'Spall width from which the estimate is an '
+              'ERROR [m]; above health.warn_width.', minimum=0.0, maximum=0.1),
+    ParamSpec('hardware_id', str, 'Identifier of the monitored bearing.', read_only=True),
+    ParamSpec('qos.reliability', str, "Reliability of the accel subscription: 'reliable' "
+              "or 'best_effort'.", choices=('reliable', 'best_effort'), read_only=True),
+)
+
+SIMULATOR_DEFAULTS = {'sample_rate': 51200.0, 'frame_size': 1024, 'spall.width': 0.002,
+                      'model': 'general', 'noise.std': 0.0, 'seed': 0, 'realtime': True,
+                      'hardware_id': 'simulated_bearing'}
+ESTIMATOR_DEFAULTS = {'sample_rate': 51200.0, 'speed.source': 'joint_states',
+                      'speed.joint_name': 'shaft', 'method': 'polar-exact',
+                      'window.passes': 100, 'health.warn_width': 0.001,
+                      'health.error_width': 0.003, 'hardware_id': 'bearing',
+                      'qos.reliability': 'reliable'}

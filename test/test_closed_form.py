@@ -67,9 +67,12 @@ def test_disconnection_eq_4_to_7():
 
 @pytest.mark.parametrize('method', cf.METHODS)
 def test_round_trip_width_time_width(method):
-    t = cf.tti_from_width(B, WIDTHS, HZ, F, method)
-    assert t.shape == WIDTHS.shape and np.all(np.diff(t) > 0)
-    assert_allclose(cf.width_from_tti(B, t, HZ, F, method), WIDTHS, rtol=1e-9)
+    # polar-exact releases the ball only when its whole approach is spent: its own bound
+    # (about 0.47 mm here) lies above Eq. 14's, and narrower spalls give t = 0
+    widths = WIDTHS[1:] if method == 'polar-exact' else WIDTHS
+    t = cf.tti_from_width(B, widths, HZ, F, method)
+    assert t.shape == widths.shape and np.all(np.diff(t) > 0) and np.all(t > 0)
+    assert_allclose(cf.width_from_tti(B, t, HZ, F, method), widths, rtol=1e-9)
 
 
 @pytest.mark.parametrize('method', ['cartesian', 'cartesian-approx'])

@@ -26,7 +26,7 @@ import argparse
 import sys
 from typing import Callable, Sequence
 
-from spall_estimator.cli import estimate, simulate, theory
+from spall_estimator.cli import demo, estimate, simulate, theory
 from spall_estimator.errors import SpallEstimatorError
 
 PROG = 'spall-estimator'
@@ -36,6 +36,7 @@ SUBCOMMANDS: dict[str, object] = {
     'theory': theory,
     'simulate': simulate,
     'estimate': estimate,
+    'demo': demo,
 }
 
 

@@ -135,7 +135,7 @@ def message_class(type_name: str) -> Any:
 
 
 def spin_node(factory: Callable[[], Node], args: Sequence[str] | None = None,
-              until: Callable[[Node], bool] | None = None) -> int:
+              until: Callable[[Node], bool] | None = None, name: str = 'node') -> int:
     """
     Create a node, spin it until shutdown, and tear it down the Jazzy way.
 
@@ -145,6 +145,7 @@ def spin_node(factory: Callable[[], Node], args: Sequence[str] | None = None,
     :param factory: builds the node (after ``rclpy.init``).
     :param args: command line arguments, ROS arguments included.
     :param until: optional predicate checked after each spin; true ends the node.
+    :param name: the node's name, for messages before it exists.
     :returns: the exit code.
     """
     rclpy.init(args=args)
@@ -160,8 +161,8 @@ def spin_node(factory: Callable[[], Node], args: Sequence[str] | None = None,
         pass
     except (ValueError, RuntimeError, ParameterException, NameValidationException,
             SpallEstimatorError) as err:
-        name = node.get_name() if node is not None else 'node'
-        print(f'{name}: error: {err}', file=sys.stderr)
+        who = node.get_name() if node is not None else name
+        print(f'{who}: error: {err}', file=sys.stderr)
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
@@ -170,3 +171,54 @@ def spin_node(factory: Callable[[], Node], args: Sequence[str] | None = None,
         node.destroy_node()
     rclpy.try_shutdown()
     return 0
+
+
+def declare_bearing_node(node: Node, own: Sequence[ParamSpec], defaults: dict[str, Any]
+                         ) -> dict[str, Any]:
+    """
+    Declare the shared bearing and operating-point parameters, then the node's own.
+
+    Defaults of the shared block come from ``config/table1.yaml`` (the single source of
+    the default bearing). A parameter file key that no node of the package knows is
+    refused, naming it.
+
+    :param node: the node.
+    :param own: the node's own specs.
+    :param defaults: their defaults.
+    :returns: every value by name.
+    :raises ValueError: for an unknown key or a value out of range.
+    """
+    from spall_estimator.config import load_config
+    from spall_estimator.parameters import BEARING_PARAMS, ESTIMATOR_PARAMS, OPERATING_PARAMS
+    from spall_estimator.parameters import SIMULATOR_PARAMS
+    table = dict(load_config().parameters)
+    shared = BEARING_PARAMS + OPERATING_PARAMS
+    values = declare(node, shared, table)
+    values.update(declare(node, own, defaults))
+    known = {s.name for s in shared + SIMULATOR_PARAMS + ESTIMATOR_PARAMS} | {'use_sim_time'}
+    overrides = getattr(node, '_parameter_overrides', {}) or {}
+    for name in overrides:
+        if name not in known and not name.startswith('qos_overrides.'):
+            raise ValueError(f"unknown parameter '{name}' in the parameter file "
+                             f"(known: {', '.join(sorted(known))})")
+    return values
+
+
+def check_update(specs: Sequence[ParamSpec], params: Sequence[Any]) -> str | None:
+    """
+    Check a set-parameters request against the specs.
+
+    :param specs: the node's specs.
+    :param params: the ``rclpy.parameter.Parameter`` objects of the request.
+    :returns: None if every value is allowed, else the reason.
+    """
+    by_name = {s.name: s for s in specs}
+    for p in params:
+        spec = by_name.get(p.name)
+        if spec is None:
+            continue
+        value = list(p.value) if spec.kind is list else p.value
+        problem = spec.check(value)
+        if problem is not None:
+            return problem
+    return None

@@ -112,7 +112,7 @@ class BagRecorder(Node):
 
 def main(args=None) -> int:
     """Record until shutdown or the configured duration."""
-    return spin_node(BagRecorder, args, until=lambda node: node.finished)
+    return spin_node(BagRecorder, args, until=lambda node: node.finished, name='bag_recorder')
 
 
 if __name__ == '__main__':

@@ -153,7 +153,7 @@ class BagReplay(Node):
 
 def main(args=None) -> int:
     """Run the replay node until the bag ends (or forever with ``loop``)."""
-    return spin_node(BagReplay, args, until=lambda node: node.finished)
+    return spin_node(BagReplay, args, until=lambda node: node.finished, name='bag_replay')
 
 
 if __name__ == '__main__':

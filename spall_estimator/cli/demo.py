@@ -1,0 +1,143 @@
+# Copyright 2026 spall_estimator maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Run both nodes on the embedded default (Table 1) and report what the estimator finds.
+
+Starts the installed ``simulator`` and ``estimator`` executables with
+``config/table1.yaml``, listens to ``spall/width`` and ``/diagnostics`` for a few
+seconds of stream, and prints the estimated width and its interval beside the
+simulated one. The README's main command runs it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+from pathlib import Path
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+
+from spall_estimator.cli.common import non_negative_float, positive_float
+from spall_estimator.config import default_config_path
+from spall_estimator.errors import SpallEstimatorError
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """
+    Add the subcommand's arguments.
+
+    :param parser: the subcommand's parser.
+    """
+    parser.add_argument('--seconds', type=positive_float, default=8.0, metavar='S',
+                        help='how long to listen [s] (default 8)')
+    parser.add_argument('--width', type=non_negative_float, default=0.002, metavar='M',
+                        help='simulated spall width [m] (default 0.002)')
+    parser.add_argument('--config', metavar='YAML', help='parameter file (default Table 1)')
+    parser.add_argument('--fast', action='store_true',
+                        help='let the simulator run as fast as it can (default: real time)')
+
+
+def executable(name: str) -> Path:
+    """
+    Find an installed executable of the package (``lib/spall_estimator`` as ROS puts it).
+
+    :param name: executable name.
+    :returns: its path.
+    :raises SpallEstimatorError: if it is not installed.
+    """
+    for prefix in [Path(sys.prefix)] + [Path(p) for p in
+                                        os.environ.get('AMENT_PREFIX_PATH', '').split(':') if p]:
+        path = prefix / 'lib' / 'spall_estimator' / name
+        if path.is_file():
+            return path
+    raise SpallEstimatorError(f'the {name} executable is not installed (run scripts/setup.sh)')
+
+
+def run(args: argparse.Namespace) -> int:
+    """
+    Run the subcommand.
+
+    :param args: parsed arguments.
+    :returns: the exit code.
+    """
+    import rclpy
+    from diagnostic_msgs.msg import DiagnosticArray
+    from std_msgs.msg import Float64
+
+    params = args.config or str(default_config_path())
+    with tempfile.TemporaryDirectory() as tmp:
+        demo = Path(tmp) / 'demo.yaml'
+        demo.write_text('/**:\n  ros__parameters:\n'
+                        f'    spall:\n      width: {float(args.width)!r}\n'
+                        f"    realtime: {'false' if args.fast else 'true'}\n"
+                        '    speed:\n      source: joint_states\n')
+        procs = [subprocess.Popen([str(executable(name)), '--ros-args', '--params-file', params,
+                                   '--params-file', str(demo)], stdout=subprocess.PIPE,
+                                  stderr=subprocess.STDOUT, text=True)
+                 for name in ('estimator', 'simulator')]
+        context = rclpy.Context()
+        rclpy.init(context=context)
+        node = rclpy.create_node('spall_demo', context=context)
+        executor = rclpy.executors.SingleThreadedExecutor(context=context)
+        executor.add_node(node)
+        widths: list[float] = []
+        diag: dict[str, object] = {}
+        node.create_subscription(Float64, 'spall/width', lambda m: widths.append(m.data), 10)
+
+        def on_diag(msg: DiagnosticArray) -> None:
+            for st in msg.status:
+                diag[st.name] = st
+
+        node.create_subscription(DiagnosticArray, '/diagnostics', on_diag, 10)
+        print(f'demo: Table 1 bearing ({params}), simulated spall {args.width * 1e3:g} mm; '
+              f'listening {args.seconds:g} s ...', flush=True)
+        end = time.monotonic() + args.seconds
+        try:
+            while time.monotonic() < end:
+                executor.spin_once(timeout_sec=0.1)
+                if any(p.poll() is not None for p in procs):
+                    break
+        finally:
+            for p in procs:
+                if p.poll() is None:
+                    p.send_signal(signal.SIGINT)
+            codes = [p.wait(timeout=20) for p in procs]
+            node.destroy_node()
+            rclpy.try_shutdown(context=context)
+        logs = [p.stdout.read() for p in procs]
+    est = diag.get('spall_estimator: Spall estimate')
+    stream = diag.get('spall_estimator: Input stream')
+    if est is None or not widths:
+        print('demo: no estimate arrived; node output follows', file=sys.stderr)
+        for log in logs:
+            print(log, file=sys.stderr)
+        return 1
+    values = {kv.key: kv.value for kv in est.values}
+    sv = {kv.key: kv.value for kv in stream.values} if stream is not None else {}
+    raw = est.level
+    code = int.from_bytes(raw, 'little') if isinstance(raw, bytes) else int(raw)
+    level = {0: 'OK', 1: 'WARN', 2: 'ERROR', 3: 'STALE'}[code]
+    width, low, high = (values['Spall width (mm)'], values['Interval low (mm)'],
+                        values['Interval high (mm)'])
+    print(f'estimated spall width {width} mm (95% interval {low}-{high} mm) '
+          f"from {values['Passages']} passages, simulated {args.width * 1e3:g} mm")
+    print(f"time to impact {values['Time to impact (ms)']} ms, method {values['Method']}, "
+          f'health {level}: {est.message}')
+    print(f"stream: {sv.get('Frames received', '?')} frames, "
+          f"{sv.get('Dropped frames (seq gaps)', '?')} dropped; exit codes {codes}")
+    return 0 if all(c == 0 for c in codes) else 1

@@ -1,0 +1,272 @@
+# Copyright 2026 spall_estimator maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+``estimator``: the spall estimator node (``spall_estimator``).
+
+Subscribes ``accel`` (frames) and ``joint_states``; publishes ``spall/width``
+(``std_msgs/Float64``, m, the windowed estimate, on every update),
+``spall/time_to_impact`` (``std_msgs/Float64``, s, the A-to-D time of every
+passage) and ``/diagnostics`` (1 Hz): ``spall_estimator: Input stream`` and
+``spall_estimator: Spall estimate``. Everything is timed by the frames' own
+stamps, so live, replayed and faster-than-real-time streams give the same answers.
+
+    ros2 run spall_estimator estimator --ros-args --params-file config/table1.yaml
+"""
+
+from __future__ import annotations
+
+from collections import deque
+import math
+import time
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rcl_interfaces.msg import SetParametersResult
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import JointState
+from spall_estimator.config import bearing_from_parameters
+from spall_estimator.errors import FrameError
+from spall_estimator.estimation.estimator import SpallEstimator
+from spall_estimator.nodes.common import check_update, declare_bearing_node, decode_message
+from spall_estimator.nodes.common import spin_node
+from spall_estimator.parameters import ESTIMATOR_DEFAULTS, ESTIMATOR_PARAMS, OPERATING_PARAMS
+from std_msgs.msg import Float64, Float64MultiArray
+
+OK, WARN, ERROR, STALE = (DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR,
+                          DiagnosticStatus.STALE)
+STALE_AFTER_S = 2.0
+SPEED_MAX_AGE_S = 1.0
+
+
+class SpallEstimatorNode(Node):
+    """Estimates the outer-race spall width from the acceleration frames."""
+
+    def __init__(self) -> None:
+        super().__init__('spall_estimator')
+        self.cfg = declare_bearing_node(self, ESTIMATOR_PARAMS, ESTIMATOR_DEFAULTS)
+        c = self.cfg
+        if not c['health.warn_width'] < c['health.error_width']:
+            raise ValueError('health.warn_width must be below health.error_width, got '
+                             f"{c['health.warn_width']} and {c['health.error_width']}")
+        self.bearing = bearing_from_parameters(c)
+        self.core = SpallEstimator(self.bearing, c['sample_rate'], c['radial_load'],
+                                   method=c['method'], window_passes=c['window.passes'])
+        self.add_on_set_parameters_callback(self._on_set)
+        rel = (ReliabilityPolicy.RELIABLE if c['qos.reliability'] == 'reliable'
+               else ReliabilityPolicy.BEST_EFFORT)
+        self.create_subscription(Float64MultiArray, 'accel', self._on_frame,
+                                 QoSProfile(depth=50, reliability=rel))
+        self.create_subscription(JointState, 'joint_states', self._on_joint, 10)
+        self.width_pub = self.create_publisher(Float64, 'spall/width', 10)
+        self.tti_pub = self.create_publisher(Float64, 'spall/time_to_impact', 50)
+        self.diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
+        self.create_timer(1.0, self._publish_diagnostics)
+        # stream bookkeeping
+        self.frames = 0
+        self.dropped = 0
+        self.bad = 0
+        self.rate_mismatch = 0
+        self.restarts = 0
+        self.last_problem = ''
+        self._last_seq: int | None = None
+        self._next_t: float | None = None
+        self._arrivals: deque[float] = deque(maxlen=500)
+        self._last_arrival: float | None = None
+        self._speed: tuple[float, float] | None = None  # (stamp s, Hz)
+        self._joint_missing = False
+        self._log_times: dict[str, float] = {}
+        self.get_logger().info(
+            f"estimating with {c['method']} for {c['hardware_id']}, speed from "
+            f"{c['speed.source']}, load {c['radial_load']:g} N")
+
+    # ---------------------------------------------------------------- params
+    def _on_set(self, params) -> SetParametersResult:
+        problem = check_update(ESTIMATOR_PARAMS + OPERATING_PARAMS, params)
+        if problem is not None:
+            return SetParametersResult(successful=False, reason=problem)
+        new = {p.name: p.value for p in params}
+        warn = new.get('health.warn_width', self.cfg['health.warn_width'])
+        err = new.get('health.error_width', self.cfg['health.error_width'])
+        if not warn < err:
+            return SetParametersResult(
+                successful=False,
+                reason=f'health.warn_width ({warn} m) must be below health.error_width '
+                       f'({err} m)')
+        self.cfg.update(new)
+        if 'radial_load' in new:
+            self.core.set_radial_load(float(new['radial_load']))
+        if 'method' in new:
+            self.core.set_method(new['method'])
+        return SetParametersResult(successful=True)
+
+    # ---------------------------------------------------------------- inputs
+    def _say(self, key: str, text: str, error: bool = False) -> None:
+        """Log once per key every 10 s at most: a bad stream must not flood the log."""
+        now = time.monotonic()
+        self.last_problem = text
+        if now - self._log_times.get(key, -1e9) >= 10.0:
+            self._log_times[key] = now
+            (self.get_logger().error if error else self.get_logger().warning)(text)
+
+    def _on_joint(self, msg: JointState) -> None:
+        name = self.cfg['speed.joint_name']
+        if name not in msg.name:
+            self._joint_missing = True
+            self._say('joint', f"joint_states has no joint '{name}' (it has "
+                      f"{', '.join(msg.name) or 'none'})")
+            return
+        k = list(msg.name).index(name)
+        if k >= len(msg.velocity) or not math.isfinite(msg.velocity[k]):
+            self._say('joint', f"joint_states gives no finite velocity for '{name}'")
+            return
+        self._joint_missing = False
+        stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+        self._speed = (stamp, float(msg.velocity[k]) / (2.0 * math.pi))
+
+    def _shaft_hz(self, t0: float) -> float | None:
+        if self.cfg['speed.source'] == 'parameter':
+            return float(self.cfg['shaft_speed'])
+        if self._speed is None:
+            return None
+        stamp, hz = self._speed
+        if abs(t0 - stamp) > SPEED_MAX_AGE_S:
+            return None
+        return hz
+
+    def _on_frame(self, msg: Float64MultiArray) -> None:
+        now = time.monotonic()
+        self._arrivals.append(now)
+        self._last_arrival = now
+        try:
+            frame = decode_message(msg)
+        except FrameError as err:
+            self.bad += 1
+            self._say('bad', f'dropped a malformed frame: {err}')
+            return
+        if abs(frame.sample_rate - self.cfg['sample_rate']) > 1e-6 * self.cfg['sample_rate']:
+            self.rate_mismatch += 1
+            expected = self.cfg['sample_rate']
+            self._say('rate', f'dropped a frame at {frame.sample_rate:g} Hz: the estimator '
+                      f'expects {expected:g} Hz (parameter sample_rate)', True)
+            return
+        if self._last_seq is not None:
+            if frame.seq == self._last_seq + 1:
+                if self._next_t is not None and frame.t0 < self._next_t - 0.5 / frame.sample_rate:
+                    self._say('time', 'frame stamps went backwards: the stream restarts')
+                    self.core.reset_stream()
+            elif frame.seq > self._last_seq + 1:
+                self.dropped += frame.seq - self._last_seq - 1
+                self._say('gap', f'{frame.seq - self._last_seq - 1} frames lost before seq '
+                          f'{frame.seq}')
+                self.core.reset_stream()
+            elif frame.seq == self._last_seq:
+                self._say('repeat', f'frame seq {frame.seq} repeated: dropped')
+                self.bad += 1
+                return
+            else:
+                self.restarts += 1
+                self._say('restart', f'seq went back from {self._last_seq} to {frame.seq}: '
+                          'the source restarted')
+                self.core.reset_stream()
+        self._last_seq = frame.seq
+        self._next_t = frame.t0 + frame.duration
+        self.frames += 1
+        passes = self.core.process(frame.samples, frame.t0, self._shaft_hz(frame.t0))
+        for p in passes:
+            self.tti_pub.publish(Float64(data=float(p.tti_ad)))
+        if passes:
+            est = self.core.estimate()
+            if math.isfinite(est.width):
+                self.width_pub.publish(Float64(data=float(est.width)))
+
+    # ----------------------------------------------------------- diagnostics
+    def _publish_diagnostics(self) -> None:
+        now = time.monotonic()
+        arr = DiagnosticArray()
+        arr.header.stamp = self.get_clock().now().to_msg()
+        arr.status = [self._stream_status(now), self._estimate_status()]
+        self.diag_pub.publish(arr)
+
+    def _kv(self, pairs) -> list[KeyValue]:
+        return [KeyValue(key=k, value=v) for k, v in pairs]
+
+    def _stream_status(self, now: float) -> DiagnosticStatus:
+        recent = [t for t in self._arrivals if now - t <= 1.0]
+        st = DiagnosticStatus(name='spall_estimator: Input stream',
+                              hardware_id=self.cfg['hardware_id'])
+        if self._last_arrival is None or now - self._last_arrival > STALE_AFTER_S:
+            st.level, st.message = STALE, 'no frames'
+        elif self.rate_mismatch and self.frames == 0:
+            st.level, st.message = ERROR, 'sample rate mismatch'
+        elif self.bad or self.dropped or self.rate_mismatch or self.restarts:
+            st.level, st.message = WARN, self.last_problem or 'stream problems'
+        else:
+            st.level, st.message = OK, 'receiving frames'
+        st.values = self._kv([
+            ('Frame rate (Hz)', f'{len(recent):d}'),
+            ('Frames received', str(self.frames)),
+            ('Dropped frames (seq gaps)', str(self.dropped)),
+            ('Malformed frames', str(self.bad)),
+            ('Sample rate mismatches', str(self.rate_mismatch)),
+            ('Source restarts', str(self.restarts)),
+            ('Expected sample rate (Hz)', f"{self.cfg['sample_rate']:g}"),
+            ('Last seq', '' if self._last_seq is None else str(self._last_seq)),
+            ('Speed source', self.cfg['speed.source']),
+        ])
+        return st
+
+    def _estimate_status(self) -> DiagnosticStatus:
+        e = self.core.estimate()
+        st = DiagnosticStatus(name='spall_estimator: Spall estimate',
+                              hardware_id=self.cfg['hardware_id'])
+        flags = list(e.flags)
+        if self._joint_missing:
+            flags.append('joint_missing')
+        if not math.isfinite(e.width):
+            st.level = WARN if any(f.startswith(('speed', 'load', 'joint')) for f in flags) \
+                else OK
+            st.message = 'no spall passages detected' if st.level == OK else \
+                'cannot estimate: ' + ', '.join(f for f in flags if f != 'few_passes')
+        elif e.width >= self.cfg['health.error_width']:
+            st.level, st.message = ERROR, f'spall {e.width * 1e3:.2f} mm'
+        elif e.width >= self.cfg['health.warn_width']:
+            st.level, st.message = WARN, f'spall {e.width * 1e3:.2f} mm'
+        else:
+            st.level, st.message = OK, f'spall {e.width * 1e3:.2f} mm'
+
+        def mm(x: float) -> str:
+            return f'{x * 1e3:.4f}' if math.isfinite(x) else ''
+
+        st.values = self._kv([
+            ('Spall width (mm)', mm(e.width)),
+            ('Interval low (mm)', mm(e.ci[0])),
+            ('Interval high (mm)', mm(e.ci[1])),
+            ('Time to impact (ms)', f'{e.tti_ad * 1e3:.4f}' if math.isfinite(e.tti_ad) else ''),
+            ('Passages', str(e.n_passes)),
+            ('Rejected passages', str(e.n_rejected)),
+            ('Method', e.method),
+            ('Flags', ' '.join(flags)),
+            ('Radial load (N)', f"{self.cfg['radial_load']:g}"),
+        ])
+        return st
+
+
+def main(args=None) -> int:
+    """Run the estimator node until shutdown."""
+    return spin_node(SpallEstimatorNode, args, name='spall_estimator')
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

@@ -1,0 +1,133 @@
+# Copyright 2026 spall_estimator maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+``simulator``: the bearing simulator node (``bearing_simulator``).
+
+Publishes ``accel`` (outer-ring vertical acceleration as frames, the project's frame
+format, reliable, depth 50) and ``joint_states`` (joint ``shaft``, rad/s, 20 Hz) from
+the general or reduced model. ``shaft_speed``, ``radial_load``, ``spall.width`` and
+``noise.std`` may change at run time and take effect from the next frame.
+
+    ros2 run spall_estimator simulator --ros-args --params-file config/table1.yaml
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+from rcl_interfaces.msg import SetParametersResult
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import JointState
+from spall_estimator.config import bearing_from_parameters
+from spall_estimator.nodes.common import check_update, declare_bearing_node, frame_message
+from spall_estimator.nodes.common import spin_node
+from spall_estimator.parameters import OPERATING_PARAMS, SIMULATOR_DEFAULTS, SIMULATOR_PARAMS
+from spall_estimator.simulation.sensor import SensorOptions
+from spall_estimator.simulation.simulator import BearingSimulator
+from spall_estimator.transport import frames as ff
+from std_msgs.msg import Float64MultiArray
+
+SPEED_RATE_HZ = 20.0
+RUNTIME = ('shaft_speed', 'radial_load', 'spall.width', 'noise.std')
+
+
+class BearingSimulatorNode(Node):
+    """Streams simulated outer-ring acceleration and shaft speed."""
+
+    def __init__(self) -> None:
+        super().__init__('bearing_simulator')
+        self.cfg = declare_bearing_node(self, SIMULATOR_PARAMS, SIMULATOR_DEFAULTS)
+        bearing = bearing_from_parameters(self.cfg)
+        c = self.cfg
+        self.sim = BearingSimulator(bearing, c['spall.width'], c['shaft_speed'],
+                                    c['radial_load'], model=c['model'],
+                                    sample_rate=c['sample_rate'],
+                                    sensor=SensorOptions(noise_std=c['noise.std']),
+                                    seed=c['seed'])
+        self._pending: dict[str, float] = {}
+        self.add_on_set_parameters_callback(self._on_set)
+        qos = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE)
+        self.pub = self.create_publisher(Float64MultiArray, 'accel', qos)
+        self.joint_pub = self.create_publisher(JointState, 'joint_states', 10)
+        self._frames = self.sim.frames(c['frame_size'])
+        self._start_ns = self.get_clock().now().nanoseconds
+        self._start_wall = time.monotonic()
+        self._next_speed = 0.0
+        self._angle = 0.0
+        self.published = 0
+        self.create_timer(0.002, self._tick)
+        self.get_logger().info(
+            f"simulating {c['model']} model, spall {c['spall.width'] * 1e3:g} mm, "
+            f"{c['shaft_speed']:g} Hz, {c['radial_load']:g} N, {c['sample_rate']:g} Hz in "
+            f"frames of {c['frame_size']}{'' if c['realtime'] else ', as fast as possible'}")
+
+    def _on_set(self, params) -> SetParametersResult:
+        problem = check_update(SIMULATOR_PARAMS + OPERATING_PARAMS, params)
+        if problem is not None:
+            return SetParametersResult(successful=False, reason=problem)
+        for p in params:
+            if p.name in RUNTIME:
+                self._pending[p.name] = float(p.value)
+        return SetParametersResult(successful=True)
+
+    def _apply_pending(self) -> None:
+        if not self._pending:
+            return
+        pend, self._pending = self._pending, {}
+        if 'noise.std' in pend:
+            self.sim.sensor = SensorOptions(noise_std=pend['noise.std'])
+        if any(k in pend for k in ('shaft_speed', 'radial_load', 'spall.width')):
+            self.sim.set_operating_point(pend.get('shaft_speed'), pend.get('radial_load'),
+                                         pend.get('spall.width'))
+        self.get_logger().info(f'applied {pend} from this frame on')
+
+    def _tick(self) -> None:
+        budget = time.monotonic() + 0.05
+        while time.monotonic() < budget:
+            if self.cfg['realtime']:
+                ahead = self.sim.time - (time.monotonic() - self._start_wall)
+                if ahead > 0.0:
+                    return
+            self._apply_pending()
+            frame = next(self._frames)
+            t_ns = self._start_ns + int(round(frame.t0 * 1e9))
+            sec, nsec = ff.split_stamp(t_ns)
+            self.pub.publish(frame_message(frame.samples, sec, nsec, frame.sample_rate,
+                                           frame.seq))
+            self.published += 1
+            end = frame.t0 + frame.samples.size / frame.sample_rate
+            while self._next_speed <= end:
+                js = JointState()
+                s_sec, s_nsec = ff.split_stamp(self._start_ns
+                                               + int(round(self._next_speed * 1e9)))
+                js.header.stamp.sec, js.header.stamp.nanosec = s_sec, s_nsec
+                js.name = ['shaft']
+                self._angle = math.fmod(self._angle + 2 * math.pi * frame.shaft_hz
+                                        / SPEED_RATE_HZ, 2 * math.pi)
+                js.position = [self._angle]
+                js.velocity = [2.0 * math.pi * frame.shaft_hz]
+                self.joint_pub.publish(js)
+                self._next_speed += 1.0 / SPEED_RATE_HZ
+
+
+def main(args=None) -> int:
+    """Run the simulator node until shutdown."""
+    return spin_node(BearingSimulatorNode, args, name='bearing_simulator')
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

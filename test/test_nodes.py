@@ -1,0 +1,209 @@
+# Copyright 2026 spall_estimator maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""The two nodes through real topics: end to end, a test publisher, parameters, signals."""
+
+import math
+import signal
+import subprocess
+import time
+
+from conftest import executable, REPO
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+import numpy as np
+import pytest
+from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+from rcl_interfaces.srv import SetParameters
+import rclpy
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import JointState
+from spall_estimator.nodes.common import frame_message
+from spall_estimator.physics.bearing import Bearing
+from spall_estimator.simulation.simulator import BearingSimulator
+from std_msgs.msg import Float64, Float64MultiArray
+
+pytestmark = pytest.mark.ros
+TABLE1 = REPO / 'config' / 'table1.yaml'
+QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+
+
+@pytest.fixture
+def node():
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    n = rclpy.create_node('spall_node_test', context=context)
+    executor = rclpy.executors.SingleThreadedExecutor(context=context)
+    executor.add_node(n)
+    n.executor_ = executor
+    yield n
+    n.destroy_node()
+    rclpy.shutdown(context=context)
+
+
+def spin_until(node, done, timeout):
+    end = time.monotonic() + timeout
+    while time.monotonic() < end and not done():
+        node.executor_.spin_once(timeout_sec=0.05)
+    return done()
+
+
+def start(name, env, *extra):
+    return subprocess.Popen([str(executable(name)), '--ros-args', '--params-file', str(TABLE1),
+                             *extra], env=env, stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, text=True)
+
+
+def stop(proc):
+    if proc.poll() is None:
+        proc.send_signal(signal.SIGINT)
+    try:
+        code = proc.wait(timeout=20)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        raise
+    return code, proc.stdout.read()
+
+
+def diagnostics_listener(node):
+    seen = {}
+
+    def on_diag(msg):
+        for st in msg.status:
+            seen[st.name] = st
+    node.create_subscription(DiagnosticArray, '/diagnostics', on_diag, 10)
+    return seen
+
+
+def test_simulator_to_estimator_end_to_end(node, ros_env):
+    widths, ttis, frames = [], [], []
+    node.create_subscription(Float64, 'spall/width', lambda m: widths.append(m.data), 10)
+    node.create_subscription(Float64, 'spall/time_to_impact', lambda m: ttis.append(m.data), 100)
+    node.create_subscription(Float64MultiArray, 'accel', lambda m: frames.append(m.data[3]), QOS)
+    diag = diagnostics_listener(node)
+    est = start('estimator', ros_env)
+    sim = start('simulator', ros_env, '-p', 'spall.width:=0.002')
+    try:
+        # 10 s of stream at most (real time): the estimate must be there well before
+        assert spin_until(node, lambda: len(widths) >= 5 and len(diag) == 2, 10.0)
+        assert spin_until(node, lambda: len(frames) >= 300, 10.0)
+    finally:
+        sim_code, sim_log = stop(sim)
+        est_code, est_log = stop(est)
+    assert (sim_code, est_code) == (0, 0), sim_log + est_log
+    assert 'Traceback' not in sim_log + est_log
+    assert abs(widths[-1] / 2e-3 - 1) < 0.05
+    assert all(1e-4 < t < 2e-3 for t in ttis)
+    # seq counts up by one a frame, as the format says
+    assert np.all(np.diff(frames) == 1)
+    status = diag['spall_estimator: Spall estimate']
+    assert status.hardware_id == 'bearing'
+    values = {kv.key: kv.value for kv in status.values}
+    assert abs(float(values['Spall width (mm)']) - 2.0) < 0.1
+    # 2 mm lies between health.warn_width (1 mm) and health.error_width (3 mm)
+    assert status.level == DiagnosticStatus.WARN
+    stream = {kv.key: kv.value for kv in diag['spall_estimator: Input stream'].values}
+    assert stream['Dropped frames (seq gaps)'] == '0'
+
+
+def test_estimator_fed_by_a_test_publisher(node, ros_env):
+    bearing = Bearing()
+    sim = BearingSimulator(bearing, 3e-3, 25.0, bearing.inner_ring_weight)
+    accel = node.create_publisher(Float64MultiArray, 'accel', QOS)
+    joints = node.create_publisher(JointState, 'joint_states', 10)
+    widths = []
+    node.create_subscription(Float64, 'spall/width', lambda m: widths.append(m.data), 10)
+    diag = diagnostics_listener(node)
+    est = start('estimator', ros_env)
+    try:
+        assert spin_until(node, lambda: accel.get_subscription_count() > 0, 20)
+        base = 1_000_000_000_000
+        for frame in sim.frames(2048, 60):  # 2.4 s of stream, sent faster than real time
+            t_ns = base + int(round(frame.t0 * 1e9))
+            js = JointState()
+            js.header.stamp.sec, js.header.stamp.nanosec = divmod(t_ns, 1_000_000_000)
+            js.name, js.velocity = ['shaft'], [2 * math.pi * 25.0]
+            joints.publish(js)
+            accel.publish(frame_message(frame.samples, *divmod(t_ns, 1_000_000_000),
+                                        frame.sample_rate, frame.seq))
+            node.executor_.spin_once(timeout_sec=0.005)
+        assert spin_until(node, lambda: widths and 'spall_estimator: Spall estimate' in diag,
+                          10)
+        # the stream stops: the input status turns STALE within a few seconds
+        assert spin_until(node, lambda: diag['spall_estimator: Input stream'].level
+                          == DiagnosticStatus.STALE, 8)
+    finally:
+        code, log = stop(est)
+    assert code == 0, log
+    assert abs(widths[-1] / 3e-3 - 1) < 0.05
+    expected = DiagnosticStatus.ERROR if widths[-1] >= 3e-3 else DiagnosticStatus.WARN
+    assert diag['spall_estimator: Spall estimate'].level == expected
+
+
+def set_params(node, target, **values):
+    client = node.create_client(SetParameters, f'/{target}/set_parameters')
+    assert client.wait_for_service(timeout_sec=20)
+    req = SetParameters.Request()
+    for name, value in values.items():
+        name = name.replace('__', '.')
+        if isinstance(value, str):
+            pv = ParameterValue(type=ParameterType.PARAMETER_STRING, string_value=value)
+        else:
+            pv = ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=value)
+        req.parameters.append(Parameter(name=name, value=pv))
+    future = client.call_async(req)
+    assert spin_until(node, future.done, 20)
+    return future.result().results
+
+
+def test_runtime_parameters_accepted_or_refused(node, ros_env):
+    est = start('estimator', ros_env)
+    try:
+        ok = set_params(node, 'spall_estimator', health__warn_width=0.0015, method='cartesian')
+        assert all(r.successful for r in ok)
+        bad = set_params(node, 'spall_estimator', health__warn_width=0.005)
+        assert not bad[0].successful and 'must be below health.error_width' in bad[0].reason
+        bad = set_params(node, 'spall_estimator', method='guess')
+        assert not bad[0].successful and 'one of polar-exact' in bad[0].reason
+        ro = set_params(node, 'spall_estimator', sample_rate=1000.0)
+        assert not ro[0].successful  # read-only: needs a restart
+        neg = set_params(node, 'spall_estimator', radial_load=-5.0)
+        assert not neg[0].successful and 'radial_load' in neg[0].reason
+    finally:
+        code, log = stop(est)
+    assert code == 0, log
+
+
+@pytest.mark.parametrize('extra, words', [
+    (('-p', 'radial_load:=100'), 'radial_load'),
+    (('-p', 'bearing.n_balls:=2'), 'bearing.n_balls out of range. Min: 3, Max: 100'),
+    (('-p', 'health.warn_width:=0.01'), 'health.warn_width must be below'),
+    (('-p', 'colour:=1.0'), "unknown parameter 'colour'"),
+])
+def test_bad_configuration_refuses_to_start(ros_env, extra, words):
+    result = subprocess.run([str(executable('estimator')), '--ros-args', '--params-file',
+                             str(TABLE1), *extra], env=ros_env, capture_output=True, text=True,
+                            timeout=60)
+    assert result.returncode == 2
+    assert result.stderr.startswith('spall_estimator: error: ')
+    assert words in result.stderr and 'Traceback' not in result.stderr
+
+
+@pytest.mark.parametrize('name', ['simulator', 'estimator'])
+def test_sigterm_ends_cleanly(ros_env, name):
+    proc = start(name, ros_env)
+    time.sleep(3.0)
+    proc.send_signal(signal.SIGTERM)
+    code = proc.wait(timeout=20)
+    out = proc.stdout.read()
+    assert code == 0 and 'Traceback' not in out, out
