@@ -161,6 +161,11 @@ def spin_node(factory: Callable[[], Node], args: Sequence[str] | None = None,
         pass
     except (ValueError, RuntimeError, ParameterException, NameValidationException,
             SpallEstimatorError) as err:
+        if node is not None and not rclpy.ok():
+            # raised while shutting down (a callback racing the signal): a clean stop
+            node.destroy_node()
+            rclpy.try_shutdown()
+            return 0
         who = node.get_name() if node is not None else name
         print(f'{who}: error: {err}', file=sys.stderr)
         if node is not None:

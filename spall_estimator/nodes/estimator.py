@@ -79,6 +79,7 @@ class SpallEstimatorNode(Node):
         self.bad = 0
         self.rate_mismatch = 0
         self.restarts = 0
+        self.internal_errors = 0
         self.last_problem = ''
         self._last_seq: int | None = None
         self._next_t: float | None = None
@@ -118,7 +119,11 @@ class SpallEstimatorNode(Node):
         self.last_problem = text
         if now - self._log_times.get(key, -1e9) >= 10.0:
             self._log_times[key] = now
-            (self.get_logger().error if error else self.get_logger().warning)(text)
+            # rclpy wants one severity per call site: two call sites
+            if error:
+                self.get_logger().error(text)
+            else:
+                self.get_logger().warning(text)
 
     def _on_joint(self, msg: JointState) -> None:
         name = self.cfg['speed.joint_name']
@@ -146,6 +151,15 @@ class SpallEstimatorNode(Node):
         return hz
 
     def _on_frame(self, msg: Float64MultiArray) -> None:
+        try:
+            self._handle_frame(msg)
+        except Exception as err:  # noqa: B902 - a bad frame must never stop the node
+            self.internal_errors += 1
+            self.core.reset_stream()
+            self._say('internal', f'frame dropped after an unexpected error: '
+                      f'{type(err).__name__}: {err}', True)
+
+    def _handle_frame(self, msg: Float64MultiArray) -> None:
         now = time.monotonic()
         self._arrivals.append(now)
         self._last_arrival = now
@@ -210,7 +224,8 @@ class SpallEstimatorNode(Node):
             st.level, st.message = STALE, 'no frames'
         elif self.rate_mismatch and self.frames == 0:
             st.level, st.message = ERROR, 'sample rate mismatch'
-        elif self.bad or self.dropped or self.rate_mismatch or self.restarts:
+        elif self.bad or self.dropped or self.rate_mismatch or self.restarts or \
+                self.internal_errors:
             st.level, st.message = WARN, self.last_problem or 'stream problems'
         else:
             st.level, st.message = OK, 'receiving frames'
@@ -221,6 +236,7 @@ class SpallEstimatorNode(Node):
             ('Malformed frames', str(self.bad)),
             ('Sample rate mismatches', str(self.rate_mismatch)),
             ('Source restarts', str(self.restarts)),
+            ('Internal errors', str(self.internal_errors)),
             ('Expected sample rate (Hz)', f"{self.cfg['sample_rate']:g}"),
             ('Last seq', '' if self._last_seq is None else str(self._last_seq)),
             ('Speed source', self.cfg['speed.source']),

@@ -99,8 +99,9 @@ class BearingSimulatorNode(Node):
         budget = time.monotonic() + 0.05
         while time.monotonic() < budget:
             if self.cfg['realtime']:
-                ahead = self.sim.time - (time.monotonic() - self._start_wall)
-                if ahead > 0.0:
+                # a frame goes out once its last sample is in the past, as from a DAQ
+                frame_end = self.sim.time + self.cfg['frame_size'] / self.sim.sample_rate
+                if frame_end > time.monotonic() - self._start_wall:
                     return
             self._apply_pending()
             frame = next(self._frames)

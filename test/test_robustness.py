@@ -1,0 +1,213 @@
+# Copyright 2026 spall_estimator maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""The estimator node under bad input: it keeps running, drops only the bad data, says so."""
+
+import math
+import signal
+import subprocess
+import time
+
+from conftest import executable, REPO
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+import numpy as np
+import pytest
+import rclpy
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import JointState
+from spall_estimator.nodes.common import frame_message
+from spall_estimator.physics.bearing import Bearing
+from spall_estimator.simulation.simulator import BearingSimulator
+from std_msgs.msg import Float64, Float64MultiArray, MultiArrayDimension
+
+pytestmark = pytest.mark.ros
+QOS = QoSProfile(depth=200, reliability=ReliabilityPolicy.RELIABLE)
+B = Bearing()
+BASE_NS = 2_000_000_000_000
+
+
+class Feed:
+    """A test publisher of frames and joint states, stamped in stream time."""
+
+    def __init__(self, node):
+        self.node = node
+        self.accel = node.create_publisher(Float64MultiArray, 'accel', QOS)
+        self.joints = node.create_publisher(JointState, 'joint_states', 50)
+        self.sim = BearingSimulator(B, 2e-3, 20.0, B.inner_ring_weight)
+        self.seq = 0
+        self.widths = []
+        self.diag = {}
+        node.create_subscription(Float64, 'spall/width', lambda m: self.widths.append(m.data), 50)
+
+        def on_diag(msg):
+            for st in msg.status:
+                self.diag[st.name] = st
+        node.create_subscription(DiagnosticArray, '/diagnostics', on_diag, 10)
+
+    def spin(self, seconds=0.0):
+        end = time.monotonic() + seconds
+        self.node.executor_.spin_once(timeout_sec=0.002)
+        while time.monotonic() < end:
+            self.node.executor_.spin_once(timeout_sec=0.02)
+
+    def speed(self, t_ns, hz, joint='shaft'):
+        js = JointState()
+        js.header.stamp.sec, js.header.stamp.nanosec = divmod(t_ns, 1_000_000_000)
+        js.name, js.velocity = [joint], [2 * math.pi * hz]
+        self.joints.publish(js)
+
+    def good(self, n, hz=20.0, seq_step=1):
+        for _ in range(n):
+            frame = next(self.frames)
+            t_ns = BASE_NS + int(round(frame.t0 * 1e9))
+            self.speed(t_ns, hz)
+            self.accel.publish(frame_message(frame.samples, *divmod(t_ns, 1_000_000_000),
+                                             frame.sample_rate, self.seq))
+            self.seq += seq_step
+            self.spin()
+
+    def raw(self, data, dims=None, offset=4):
+        msg = Float64MultiArray()
+        n = len(data) - 4
+        msg.layout.dim = dims if dims is not None else [
+            MultiArrayDimension(label='channel', size=1, stride=n),
+            MultiArrayDimension(label='sample', size=n, stride=n)]
+        msg.layout.data_offset = offset
+        msg.data = [float(v) for v in data]
+        self.accel.publish(msg)
+        self.spin()
+
+    def values(self, name):
+        return {kv.key: kv.value for kv in self.diag[name].values}
+
+
+@pytest.fixture
+def feed(ros_env):
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    node = rclpy.create_node('spall_bad_input', context=context)
+    executor = rclpy.executors.SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    node.executor_ = executor
+    proc = subprocess.Popen([str(executable('estimator')), '--ros-args', '--params-file',
+                             str(REPO / 'config' / 'table1.yaml')], env=ros_env,
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    f = Feed(node)
+    f.frames = f.sim.frames(1024)
+    end = time.monotonic() + 30
+    while f.accel.get_subscription_count() == 0 and time.monotonic() < end:
+        f.spin(0.1)
+    f.proc = proc
+    yield f
+    proc.send_signal(signal.SIGINT)
+    f.exit_code = proc.wait(timeout=20)
+    f.log = proc.stdout.read()
+    node.destroy_node()
+    rclpy.shutdown(context=context)
+    assert f.exit_code == 0 and 'Traceback' not in f.log, f.log
+
+
+def settle(feed):
+    feed.spin(1.3)  # one diagnostics period
+
+
+def test_every_kind_of_bad_frame_is_dropped_and_counted(feed):
+    feed.good(60)
+    settle(feed)
+    assert feed.widths and abs(feed.widths[-1] / 2e-3 - 1) < 0.05
+    n_widths = len(feed.widths)
+    stamp = divmod(BASE_NS + 10 ** 10, 1_000_000_000)
+    feed.raw([*stamp, 51200.0, 10 ** 6, math.nan] + [0.0] * 9)          # NaN sample
+    feed.raw([*stamp, 51200.0, 10 ** 6, math.inf] + [0.0] * 9)          # inf sample
+    feed.raw([*stamp, 51200.0, 10 ** 6])                                # empty frame
+    feed.raw([*stamp, 51200.0, 10 ** 6, 1.0, 2.0], offset=3)            # wrong data_offset
+    feed.raw([*stamp, 51200.0, 10 ** 6, 1.0, 2.0],
+             dims=[MultiArrayDimension(label='x', size=2, stride=2)])  # wrong layout
+    settle(feed)
+    stream = feed.values('spall_estimator: Input stream')
+    assert int(stream['Malformed frames']) == 5
+    assert feed.diag['spall_estimator: Input stream'].level == DiagnosticStatus.WARN
+    # a frame at another sample rate is dropped and counted
+    frame = next(feed.frames)
+    t_ns = BASE_NS + int(round(frame.t0 * 1e9))
+    feed.accel.publish(frame_message(frame.samples, *divmod(t_ns, 1_000_000_000), 48000.0,
+                                     feed.seq))
+    feed.seq += 1
+    settle(feed)
+    assert int(feed.values('spall_estimator: Input stream')['Sample rate mismatches']) == 1
+    # good frames again: estimates resume, correct
+    feed.good(60)
+    settle(feed)
+    assert len(feed.widths) > n_widths and abs(feed.widths[-1] / 2e-3 - 1) < 0.05
+
+
+def test_seq_gaps_repeats_resets_and_odd_sizes(feed):
+    feed.good(20)
+    feed.seq += 5                      # five frames lost
+    feed.good(5)
+    feed.seq -= 1                      # a repeat
+    feed.good(1)
+    feed.seq = 0                       # the source restarts
+    feed.good(30)
+    settle(feed)
+    s = feed.values('spall_estimator: Input stream')
+    assert int(s['Dropped frames (seq gaps)']) == 5
+    assert int(s['Source restarts']) == 1
+    assert int(s['Malformed frames']) >= 1  # the repeat
+    # 1-sample frames and one frame of a million samples are processed like any other
+    sim = BearingSimulator(B, 2e-3, 20.0, B.inner_ring_weight)
+    x = sim.read(10 ** 6 + 200)
+    t0 = BASE_NS + 10 ** 11
+    feed.speed(t0, 20.0)
+    for k in range(200):
+        t_ns = t0 + int(round(k / 51200.0 * 1e9))
+        feed.accel.publish(frame_message(x[k:k + 1], *divmod(t_ns, 1_000_000_000), 51200.0,
+                                         feed.seq))
+        feed.seq += 1
+        if k % 10 == 0:
+            feed.spin(0.05)  # the subscription keeps the last 50: let it drain
+    t_ns = t0 + int(round(200 / 51200.0 * 1e9))
+    before = len(feed.widths)
+    feed.speed(t_ns, 20.0)
+    feed.accel.publish(frame_message(x[200:], *divmod(t_ns, 1_000_000_000), 51200.0, feed.seq))
+    feed.spin(3.0)
+    assert len(feed.widths) > before and abs(feed.widths[-1] / 2e-3 - 1) < 0.05
+    s = feed.values('spall_estimator: Input stream')
+    assert int(s['Dropped frames (seq gaps)']) == 5
+
+
+@pytest.mark.parametrize('hz, joint, flag', [
+    (0.0, 'shaft', 'speed_out_of_range'),
+    (-20.0, 'shaft', 'speed_out_of_range'),
+    (1e6, 'shaft', 'speed_out_of_range'),
+    (20.0, 'motor', 'joint_missing'),
+])
+def test_bad_speed_is_reported_and_recovered(feed, hz, joint, flag):
+    for _ in range(40):
+        frame = next(feed.frames)
+        t_ns = BASE_NS + int(round(frame.t0 * 1e9))
+        feed.speed(t_ns, hz, joint)
+        feed.accel.publish(frame_message(frame.samples, *divmod(t_ns, 1_000_000_000),
+                                         frame.sample_rate, feed.seq))
+        feed.seq += 1
+        feed.spin()
+    settle(feed)
+    status = feed.diag['spall_estimator: Spall estimate']
+    assert flag in feed.values('spall_estimator: Spall estimate')['Flags']
+    assert status.level == DiagnosticStatus.WARN
+    assert not feed.widths  # nothing was estimated from frames without a valid speed
+    feed.good(60)
+    settle(feed)
+    assert feed.widths and abs(feed.widths[-1] / 2e-3 - 1) < 0.05
+    assert flag not in feed.values('spall_estimator: Spall estimate')['Flags']
