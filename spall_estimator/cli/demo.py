@@ -36,6 +36,8 @@ from spall_estimator.cli.common import non_negative_float, positive_float
 from spall_estimator.config import default_config_path
 from spall_estimator.errors import SpallEstimatorError
 
+STARTUP_TIMEOUT_S = 120.0
+
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """
@@ -105,11 +107,21 @@ def run(args: argparse.Namespace) -> int:
 
         node.create_subscription(DiagnosticArray, '/diagnostics', on_diag, 10)
         print(f'demo: Table 1 bearing ({params}), simulated spall {args.width * 1e3:g} mm; '
-              f'listening {args.seconds:g} s ...', flush=True)
-        end = time.monotonic() + args.seconds
+              f'listening {args.seconds:g} s of stream ...', flush=True)
+
+        def streaming() -> bool:
+            st = diag.get('spall_estimator: Input stream')
+            return st is not None and any(kv.key == 'Frames received' and kv.value != '0'
+                                          for kv in st.values)
+
+        # the first start on a machine compiles the model (numba caches it): wait for frames
+        deadline = time.monotonic() + STARTUP_TIMEOUT_S
+        end = None
         try:
-            while time.monotonic() < end:
+            while time.monotonic() < (end if end is not None else deadline):
                 executor.spin_once(timeout_sec=0.1)
+                if end is None and streaming():
+                    end = time.monotonic() + args.seconds
                 if any(p.poll() is not None for p in procs):
                     break
         finally:

@@ -26,7 +26,7 @@ import argparse
 import sys
 from typing import Callable, Sequence
 
-from spall_estimator.cli import demo, estimate, simulate, theory
+from spall_estimator.cli import demo, estimate, report, reproduce, simulate, sweep, theory
 from spall_estimator.errors import SpallEstimatorError
 
 PROG = 'spall-estimator'
@@ -37,6 +37,9 @@ SUBCOMMANDS: dict[str, object] = {
     'simulate': simulate,
     'estimate': estimate,
     'demo': demo,
+    'reproduce': reproduce,
+    'report': report,
+    'sweep': sweep,
 }
 
 

@@ -32,14 +32,16 @@ class Progress:
     :param label: what is being done.
     :param stream: where to draw (stderr by default).
     :param enabled: draw at all.
+    :param unit: unit of the work (``s`` of simulation shows the real-time factor).
     """
 
     def __init__(self, total: float, label: str, stream: TextIO | None = None,
-                 enabled: bool = True) -> None:
+                 enabled: bool = True, unit: str = 's') -> None:
         self.total = max(float(total), 1e-12)
         self.label = label
         self.stream = stream or sys.stderr
         self.enabled = enabled
+        self.unit = unit
         self.tty = bool(getattr(self.stream, 'isatty', lambda: False)())
         self._start = time.monotonic()
         self._last_draw = 0.0
@@ -63,9 +65,9 @@ class Progress:
             width = 30
             filled = int(round(width * frac))
             speed = done / elapsed if elapsed > 0 else 0.0
+            extra = f' ({speed:.1f}x real time)' if self.unit == 's' else ''
             self.stream.write(f'\r{self.label} [{"#" * filled}{"." * (width - filled)}] '
-                              f'{100 * frac:5.1f}% {done:.1f}/{self.total:.1f} s '
-                              f'({speed:.1f}x real time)')
+                              f'{100 * frac:5.1f}% {done:g}/{self.total:g} {self.unit}{extra}')
             if frac >= 1.0:
                 self.stream.write('\n')
             self.stream.flush()
@@ -73,6 +75,6 @@ class Progress:
         decile = int(frac * 10)
         if decile > self._last_decile:
             self._last_decile = decile
-            self.stream.write(f'{self.label}: {100 * frac:.0f}% ({done:.1f}/{self.total:.1f} s, '
-                              f'{elapsed:.1f} s elapsed)\n')
+            self.stream.write(f'{self.label}: {100 * frac:.0f}% ({done:g}/{self.total:g} '
+                              f'{self.unit}, {elapsed:.1f} s elapsed)\n')
             self.stream.flush()
