@@ -45,7 +45,7 @@ PARAMS = ['--ros-args', '--params-file', str(REPO / 'config' / 'table1.yaml')]
 
 
 def start(name, ns=None):
-    extra = ['-r', f'__ns:=/{ns}'] if ns else []
+    extra = ['-r', f'__ns:=/{ns}', '-p', f'hardware_id:={ns}'] if ns else []
     return subprocess.Popen([str(LIB / name), *PARAMS, *extra], stdout=subprocess.DEVNULL,
                             stderr=subprocess.DEVNULL)
 
@@ -68,12 +68,13 @@ def listener(ns_list):
         node.create_subscription(Float64, topic,
                                  lambda m, ns=ns: state['widths'].append((time.monotonic(),
                                                                           ns, m.data)), 10)
-        dtopic = f'/{ns}/diagnostics' if ns else '/diagnostics'
 
-        def on_diag(msg, ns=ns):
-            for st in msg.status:
-                state['diag'][(ns, st.name)] = {kv.key: kv.value for kv in st.values}
-        node.create_subscription(DiagnosticArray, dtopic, on_diag, 10)
+    def on_diag(msg):
+        # every estimator reports on /diagnostics; its hardware_id names the bearing
+        for st in msg.status:
+            ns = st.hardware_id if st.hardware_id in ns_list else None
+            state['diag'][(ns, st.name)] = {kv.key: kv.value for kv in st.values}
+    node.create_subscription(DiagnosticArray, '/diagnostics', on_diag, 50)
     return rclpy, node, state
 
 
@@ -119,8 +120,9 @@ def restart() -> None:
     alive = est.poll() is None
     n = len(state['widths'])
     spin(rclpy, node, 10, until=lambda: len(state['widths']) > n)
-    print(f"simulator restart: estimator alive {alive}, source restarts seen "
-          f"{s.get('Source restarts')}, dropped {s.get('Dropped frames (seq gaps)')}, "
+    restarts, dropped = s.get('Source restarts'), s.get('Dropped frames (seq gaps)')
+    print(f'simulator restart: estimator alive {alive}, source restarts seen '
+          f'{restarts}, dropped {dropped}, '
           f'estimates again: {len(state["widths"]) > n}; exit codes {stop(sim)}, {stop(est)}')
     node.destroy_node()
     rclpy.try_shutdown()
@@ -131,10 +133,12 @@ def scale(pairs: int, seconds: float) -> None:
     rclpy, node, state = listener(names)
     procs = [start('estimator', ns) for ns in names] + [start('simulator', ns) for ns in names]
     # wait until every pair streams, then measure
-    spin(rclpy, node, 180, until=lambda: all(
-        state['diag'].get((ns, 'spall_estimator: Input stream'), {}).get('Frames received',
-                                                                          '0') != '0'
-        for ns in names))
+
+    def streaming(ns):
+        st = state['diag'].get((ns, 'spall_estimator: Input stream'), {})
+        return st.get('Frames received', '0') != '0'
+
+    spin(rclpy, node, 180, until=lambda: all(streaming(ns) for ns in names))
     before = {ns: dict(state['diag'].get((ns, 'spall_estimator: Input stream'), {}))
               for ns in names}
     t0 = time.monotonic()
@@ -144,8 +148,8 @@ def scale(pairs: int, seconds: float) -> None:
     for ns in names:
         a, b = before[ns], state['diag'].get((ns, 'spall_estimator: Input stream'), {})
         frames = int(b.get('Frames received', 0)) - int(a.get('Frames received', 0))
-        gaps = int(b.get('Dropped frames (seq gaps)', 0)) - int(a.get('Dropped frames (seq gaps)',
-                                                                       0))
+        key = 'Dropped frames (seq gaps)'
+        gaps = int(b.get(key, 0)) - int(a.get(key, 0))
         rate = frames / elapsed
         ok = gaps == 0 and rate > 0.97 * 50.0
         good += ok

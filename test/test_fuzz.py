@@ -62,7 +62,8 @@ replacement = st.sampled_from(['1', '1.0', '-1.0', '1e9', '.nan', 'x', '[]', '{}
                                '0', '0.0', '1e-30', '9999999999999.0', "'1.0'"])
 
 
-@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@settings(max_examples=150, deadline=None,
+          suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(index=st.integers(0, len(lines) - 1), value=replacement, drop=st.booleans())
 def test_yaml_loader_never_fails_unclearly(tmp_path, index, value, drop):
     mutated = list(lines)

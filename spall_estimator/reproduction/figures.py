@@ -213,7 +213,7 @@ def figure_13(out: Path, workers: int = 1, scheduler: str | None = None,
     ax2.set_ylabel('estimation error relative to the general model [%]')
     ax2.grid(alpha=0.3)
     ax2.legend(fontsize=8)
-    ax2.set_title('b  width read from the general model\'s A-to-D time')
+    ax2.set_title("b  width read from the general model's A-to-D time")
     fig.tight_layout()
     fig.savefig(out / 'fig13.png', dpi=110)
     plt.close(fig)

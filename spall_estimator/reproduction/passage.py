@@ -57,7 +57,7 @@ class PassageTiming:
 
     @property
     def tti_ad(self) -> float:
-        """A to D [s]."""
+        """Time from A to D [s]."""
         return self.t_d - self.t_a
 
     @property
