@@ -339,6 +339,16 @@ class SpallEstimator:
         width, flags = self._model(shaft_hz).width(t_d - t_a)
         return PassageEstimate(t_a, t_d, width, flags, shaft_hz, peak_a, peak_d)
 
+    def warm_up(self, shaft_hz: float) -> None:
+        """
+        Build the timing model of an operating point now (compiles the reduced model once).
+
+        :param shaft_hz: the expected shaft speed [Hz].
+        """
+        if math.isfinite(shaft_hz) and SPEED_RANGE_HZ[0] <= shaft_hz <= SPEED_RANGE_HZ[1] \
+                and FLAG_LOAD_RANGE not in self._flags:
+            self._model(shaft_hz)
+
     # --------------------------------------------------------------- streaming
     def reset_stream(self) -> None:
         """Break the sample timeline (a gap, a restart): events restart at the next frame."""

@@ -66,8 +66,11 @@ class SpallEstimatorNode(Node):
         self.add_on_set_parameters_callback(self._on_set)
         rel = (ReliabilityPolicy.RELIABLE if c['qos.reliability'] == 'reliable'
                else ReliabilityPolicy.BEST_EFFORT)
+        # compile and tabulate before the first frame arrives, so a first burst does not pile
+        # up behind it (the speed parameter is the best guess of the operating point)
+        self.core.warm_up(c['shaft_speed'])
         self.create_subscription(Float64MultiArray, 'accel', self._on_frame,
-                                 QoSProfile(depth=50, reliability=rel))
+                                 QoSProfile(depth=200, reliability=rel))
         self.create_subscription(JointState, 'joint_states', self._on_joint, 10)
         self.width_pub = self.create_publisher(Float64, 'spall/width', 10)
         self.tti_pub = self.create_publisher(Float64, 'spall/time_to_impact', 50)

@@ -64,6 +64,9 @@ class BearingSimulatorNode(Node):
         self.pub = self.create_publisher(Float64MultiArray, 'accel', qos)
         self.joint_pub = self.create_publisher(JointState, 'joint_states', 10)
         self._frames = self.sim.frames(c['frame_size'])
+        # the first frame compiles the model (or loads numba's cache): make it before the
+        # clock starts, so real-time pacing does not begin behind and burst
+        self._first = next(self._frames)
         self._start_ns = self.get_clock().now().nanoseconds
         self._start_wall = time.monotonic()
         self._next_speed = 0.0
@@ -100,11 +103,15 @@ class BearingSimulatorNode(Node):
         while time.monotonic() < budget:
             if self.cfg['realtime']:
                 # a frame goes out once its last sample is in the past, as from a DAQ
-                frame_end = self.sim.time + self.cfg['frame_size'] / self.sim.sample_rate
+                frame_end = self.sim.time if self._first is not None else \
+                    self.sim.time + self.cfg['frame_size'] / self.sim.sample_rate
                 if frame_end > time.monotonic() - self._start_wall:
                     return
             self._apply_pending()
-            frame = next(self._frames)
+            if self._first is not None:
+                frame, self._first = self._first, None
+            else:
+                frame = next(self._frames)
             t_ns = self._start_ns + int(round(frame.t0 * 1e9))
             sec, nsec = ff.split_stamp(t_ns)
             self.pub.publish(frame_message(frame.samples, sec, nsec, frame.sample_rate,
