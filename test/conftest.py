@@ -24,6 +24,7 @@ own, so no traffic leaves the host and parallel runs do not see each other.
 import os
 from pathlib import Path
 import sys
+import time
 
 import pytest
 
@@ -54,3 +55,27 @@ def table1():
     """Load the default (Table 1) configuration."""
     from spall_estimator.config import load_config
     return load_config()
+
+
+@pytest.fixture
+def node():
+    """Give a test its own rclpy context and a peer node, spun by its ``executor_``."""
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    n = rclpy.create_node('spall_test_peer', context=context)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(n)
+    n.executor_ = executor
+    yield n
+    n.destroy_node()
+    rclpy.shutdown(context=context)
+
+
+def spin_until(node, done, timeout):
+    """Spin the test node until the predicate holds or the timeout [s] passes."""
+    end = time.monotonic() + timeout
+    while time.monotonic() < end and not done():
+        node.executor_.spin_once(timeout_sec=0.05)
+    return done()

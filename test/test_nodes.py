@@ -19,13 +19,12 @@ import signal
 import subprocess
 import time
 
-from conftest import executable, REPO
+from conftest import executable, REPO, spin_until
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 import numpy as np
 import pytest
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
 from rcl_interfaces.srv import SetParameters
-import rclpy
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from spall_estimator.nodes.common import frame_message
@@ -36,26 +35,6 @@ from std_msgs.msg import Float64, Float64MultiArray
 pytestmark = pytest.mark.ros
 TABLE1 = REPO / 'config' / 'table1.yaml'
 QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
-
-
-@pytest.fixture
-def node():
-    context = rclpy.Context()
-    rclpy.init(context=context)
-    n = rclpy.create_node('spall_node_test', context=context)
-    executor = rclpy.executors.SingleThreadedExecutor(context=context)
-    executor.add_node(n)
-    n.executor_ = executor
-    yield n
-    n.destroy_node()
-    rclpy.shutdown(context=context)
-
-
-def spin_until(node, done, timeout):
-    end = time.monotonic() + timeout
-    while time.monotonic() < end and not done():
-        node.executor_.spin_once(timeout_sec=0.05)
-    return done()
 
 
 def start(name, env, *extra):

@@ -17,11 +17,10 @@
 import subprocess
 import time
 
-from conftest import executable
+from conftest import executable, spin_until
 import numpy as np
 from numpy.testing import assert_array_equal
 import pytest
-import rclpy
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from spall_estimator.nodes.common import decode_message, frame_message
@@ -31,26 +30,6 @@ from std_msgs.msg import Float64MultiArray
 
 pytestmark = pytest.mark.ros
 QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
-
-
-@pytest.fixture
-def node():
-    context = rclpy.Context()
-    rclpy.init(context=context)
-    n = rclpy.create_node('spall_test_peer', context=context)
-    executor = rclpy.executors.SingleThreadedExecutor(context=context)
-    executor.add_node(n)
-    n.executor_ = executor
-    yield n
-    n.destroy_node()
-    rclpy.shutdown(context=context)
-
-
-def spin_until(node, done, timeout):
-    end = time.monotonic() + timeout
-    while time.monotonic() < end and not done():
-        node.executor_.spin_once(timeout_sec=0.05)
-    return done()
 
 
 @pytest.fixture(scope='module')

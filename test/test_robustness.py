@@ -22,7 +22,6 @@ import time
 from conftest import executable, REPO
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 import pytest
-import rclpy
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from spall_estimator.nodes.common import frame_message
@@ -92,13 +91,7 @@ class Feed:
 
 
 @pytest.fixture
-def feed(ros_env):
-    context = rclpy.Context()
-    rclpy.init(context=context)
-    node = rclpy.create_node('spall_bad_input', context=context)
-    executor = rclpy.executors.SingleThreadedExecutor(context=context)
-    executor.add_node(node)
-    node.executor_ = executor
+def feed(ros_env, node):
     proc = subprocess.Popen([str(executable('estimator')), '--ros-args', '--params-file',
                              str(REPO / 'config' / 'table1.yaml')], env=ros_env,
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
@@ -112,8 +105,6 @@ def feed(ros_env):
     proc.send_signal(signal.SIGINT)
     f.exit_code = proc.wait(timeout=20)
     f.log = proc.stdout.read()
-    node.destroy_node()
-    rclpy.shutdown(context=context)
     assert f.exit_code == 0 and 'Traceback' not in f.log, f.log
 
 

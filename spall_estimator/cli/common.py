@@ -22,6 +22,17 @@ import math
 from spall_estimator.config import Config, load_config
 
 
+def _finite(text: str, allow_zero: bool) -> float:
+    try:
+        value = float(text)
+    except ValueError as err:
+        raise argparse.ArgumentTypeError(f'{text!r} is not a number') from err
+    if not math.isfinite(value) or value < 0.0 or (value == 0.0 and not allow_zero):
+        kind = 'non-negative' if allow_zero else 'positive'
+        raise argparse.ArgumentTypeError(f'{text!r} must be a {kind} finite number')
+    return value
+
+
 def positive_float(text: str) -> float:
     """
     Parse a positive finite number for argparse.
@@ -30,13 +41,7 @@ def positive_float(text: str) -> float:
     :returns: the number.
     :raises argparse.ArgumentTypeError: with a one-line reason.
     """
-    try:
-        value = float(text)
-    except ValueError as err:
-        raise argparse.ArgumentTypeError(f'{text!r} is not a number') from err
-    if not math.isfinite(value) or value <= 0.0:
-        raise argparse.ArgumentTypeError(f'{text!r} must be a positive finite number')
-    return value
+    return _finite(text, allow_zero=False)
 
 
 def non_negative_float(text: str) -> float:
@@ -47,13 +52,7 @@ def non_negative_float(text: str) -> float:
     :returns: the number.
     :raises argparse.ArgumentTypeError: with a one-line reason.
     """
-    try:
-        value = float(text)
-    except ValueError as err:
-        raise argparse.ArgumentTypeError(f'{text!r} is not a number') from err
-    if not math.isfinite(value) or value < 0.0:
-        raise argparse.ArgumentTypeError(f'{text!r} must be a non-negative finite number')
-    return value
+    return _finite(text, allow_zero=True)
 
 
 def positive_int(text: str) -> int:
