@@ -18,6 +18,7 @@ import json
 import os
 from pathlib import Path
 import shutil
+import signal
 import subprocess
 import sys
 
@@ -75,3 +76,30 @@ def test_installed_command_runs_from_the_install_space(colcon_install):
     assert out['config'] == str(prefix / 'share' / 'spall_estimator' / 'config'
                                 / 'table1.yaml')
     assert abs(out['tti_s'] - 0.655e-3) < 0.0005e-3
+
+
+@pytest.mark.ros
+def test_colcon_built_nodes_start_and_answer(colcon_install, node, ros_env):
+    from conftest import spin_until
+    from diagnostic_msgs.msg import DiagnosticArray
+    prefix = colcon_install
+    site = next((prefix / 'lib').glob('python3*/site-packages'))
+    env = dict(ros_env, PYTHONPATH=str(site), AMENT_PREFIX_PATH=str(prefix))
+    seen = []
+    node.create_subscription(DiagnosticArray, '/diagnostics',
+                             lambda m: seen.extend(s.hardware_id for s in m.status), 10)
+    exe = prefix / 'lib' / 'spall_estimator' / 'estimator'
+    config = prefix / 'share' / 'spall_estimator' / 'config' / 'table1.yaml'
+    proc = subprocess.Popen([sys.executable, str(exe), '--ros-args', '--params-file',
+                             str(config), '-p', 'hardware_id:=colcon_check'], env=env,
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        assert spin_until(node, lambda: 'colcon_check' in seen, 60)
+    finally:
+        proc.send_signal(signal.SIGINT)
+        code = proc.wait(timeout=20)
+    assert code == 0, proc.stdout.read()
+    bad = subprocess.run([sys.executable, str(prefix / 'lib' / 'spall_estimator' / 'simulator'),
+                          '--ros-args', '-p', 'frame_size:=0'], env=env, capture_output=True,
+                         text=True, timeout=60)
+    assert bad.returncode == 2 and 'frame_size' in bad.stderr

@@ -178,6 +178,16 @@ def test_bad_configuration_refuses_to_start(ros_env, extra, words):
     assert words in result.stderr and 'Traceback' not in result.stderr
 
 
+def test_a_bearing_file_with_a_missing_key_is_refused(ros_env, tmp_path):
+    text = TABLE1.read_text().replace('      ball_mass: 0.0065', '      # (forgotten)')
+    bad = tmp_path / 'bearing.yaml'
+    bad.write_text(text)
+    result = subprocess.run([str(executable('estimator')), '--ros-args', '--params-file',
+                             str(bad)], env=ros_env, capture_output=True, text=True, timeout=60)
+    assert result.returncode == 2
+    assert "misses 'bearing.ball_mass'" in result.stderr and 'Allowed: in (0' in result.stderr
+
+
 @pytest.mark.parametrize('name', ['simulator', 'estimator'])
 def test_sigterm_ends_cleanly(ros_env, name):
     proc = start(name, ros_env)

@@ -201,3 +201,42 @@ def test_bad_speed_is_reported_and_recovered(feed, hz, joint, flag):
     settle(feed)
     assert feed.widths and abs(feed.widths[-1] / 2e-3 - 1) < 0.05
     assert flag not in feed.values('spall_estimator: Spall estimate')['Flags']
+
+
+def test_stamps_backwards_and_no_speed_at_all(feed):
+    feed.good(40)
+    settle(feed)
+    n = len(feed.widths)
+    # stamps jump back by a second while seq goes on: the stream restarts, nothing breaks
+    back = next(feed.frames)
+    t_ns = BASE_NS + int(round((back.t0 - 1.0) * 1e9))
+    feed.accel.publish(frame_message(back.samples, *divmod(t_ns, 1_000_000_000),
+                                     back.sample_rate, feed.seq))
+    feed.seq += 1
+    feed.spin(0.2)
+    # frames without any joint state: no speed, nothing estimated, flagged
+    for _ in range(30):
+        frame = next(feed.frames)
+        t_ns = BASE_NS + int(round(frame.t0 * 1e9)) + 5 * 10 ** 9
+        feed.accel.publish(frame_message(frame.samples, *divmod(t_ns, 1_000_000_000),
+                                         frame.sample_rate, feed.seq))
+        feed.seq += 1
+        feed.spin()
+    settle(feed)
+    assert 'speed_missing' in feed.values('spall_estimator: Spall estimate')['Flags']
+    assert len(feed.widths) == n
+    feed.good(60)
+    settle(feed)
+    assert len(feed.widths) > n and abs(feed.widths[-1] / 2e-3 - 1) < 0.05
+
+
+def test_problems_are_logged_once_not_flooded(feed):
+    stamp = divmod(BASE_NS, 1_000_000_000)
+    for _ in range(50):
+        feed.raw([*stamp, 51200.0, 10 ** 6, math.nan] + [0.0] * 9)
+    settle(feed)
+    assert int(feed.values('spall_estimator: Input stream')['Malformed frames']) == 50
+    feed.proc.send_signal(signal.SIGINT)
+    out = feed.proc.stdout.read()
+    feed.proc.wait(timeout=20)
+    assert out.count('dropped a malformed frame') == 1

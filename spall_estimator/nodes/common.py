@@ -202,6 +202,16 @@ def declare_bearing_node(node: Node, own: Sequence[ParamSpec], defaults: dict[st
     values.update(declare(node, own, defaults))
     known = {s.name for s in shared + SIMULATOR_PARAMS + ESTIMATOR_PARAMS} | {'use_sim_time'}
     overrides = getattr(node, '_parameter_overrides', {}) or {}
+    given = [spec.name for spec in BEARING_PARAMS if spec.name in overrides]
+    if given:
+        # a file that describes a bearing must describe all of it: a forgotten key must
+        # not quietly become a Table 1 value of another bearing
+        missing = [spec for spec in BEARING_PARAMS if spec.name not in overrides]
+        if missing:
+            spec = missing[0]
+            raise ValueError(f"the parameter file describes the bearing but misses "
+                             f"'{spec.name}' ({spec.description} Allowed: "
+                             f'{spec.range_text()})')
     for name in overrides:
         if name not in known and not name.startswith('qos_overrides.'):
             raise ValueError(f"unknown parameter '{name}' in the parameter file "
