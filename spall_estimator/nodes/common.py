@@ -209,7 +209,7 @@ def declare_bearing_node(node: Node, own: Sequence[ParamSpec], defaults: dict[st
         missing = [spec for spec in BEARING_PARAMS if spec.name not in overrides]
         if missing:
             spec = missing[0]
-            raise ValueError(f"the parameter file describes the bearing but misses "
+            raise ValueError('the parameter file describes the bearing but misses '
                              f"'{spec.name}' ({spec.description} Allowed: "
                              f'{spec.range_text()})')
     for name in overrides:
