@@ -23,6 +23,7 @@ own, so no traffic leaves the host and parallel runs do not see each other.
 
 import os
 from pathlib import Path
+import subprocess
 import sys
 import time
 
@@ -79,3 +80,13 @@ def spin_until(node, done, timeout):
     while time.monotonic() < end and not done():
         node.executor_.spin_once(timeout_sec=0.05)
     return done()
+
+
+def simulate_bag(out: Path, width: float, duration: float, start_stamp: float = 0.0) -> Path:
+    """Write a bag with the installed ``spall-estimator simulate``; fail the test if it fails."""
+    result = subprocess.run([str(executable('spall-estimator')), 'simulate', '--width',
+                             str(width), '--duration', str(duration), '--out', str(out),
+                             '--start-stamp', str(start_stamp), '--quiet'],
+                            capture_output=True, text=True, timeout=300)
+    assert result.returncode == 0, result.stderr
+    return out

@@ -18,7 +18,7 @@ import json
 import math
 import subprocess
 
-from conftest import executable
+from conftest import executable, simulate_bag
 import numpy as np
 from numpy.testing import assert_allclose
 import pytest
@@ -104,12 +104,7 @@ def test_load_aware_beats_the_literature_expression():
 
 @pytest.fixture(scope='module')
 def bag(tmp_path_factory):
-    out = tmp_path_factory.mktemp('est') / 'bag'
-    result = subprocess.run([str(executable('spall-estimator')), 'simulate', '--width', '0.003',
-                             '--duration', '1.0', '--out', str(out), '--start-stamp', '10',
-                             '--quiet'], capture_output=True, text=True, timeout=300)
-    assert result.returncode == 0, result.stderr
-    return out
+    return simulate_bag(tmp_path_factory.mktemp('est') / 'bag', 0.003, 1.0, start_stamp=10)
 
 
 def test_estimate_command_json(bag):

@@ -17,7 +17,7 @@
 import subprocess
 import time
 
-from conftest import executable, spin_until
+from conftest import executable, simulate_bag, spin_until
 import numpy as np
 from numpy.testing import assert_array_equal
 import pytest
@@ -34,12 +34,7 @@ QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
 
 @pytest.fixture(scope='module')
 def sim_bag(tmp_path_factory):
-    out = tmp_path_factory.mktemp('replay') / 'bag'
-    result = subprocess.run([str(executable('spall-estimator')), 'simulate', '--width', '0.002',
-                             '--duration', '0.5', '--out', str(out), '--start-stamp', '50',
-                             '--quiet'], capture_output=True, text=True, timeout=300)
-    assert result.returncode == 0, result.stderr
-    return out
+    return simulate_bag(tmp_path_factory.mktemp('replay') / 'bag', 0.002, 0.5, start_stamp=50)
 
 
 def test_replay_publishes_the_bag(node, sim_bag, ros_env):

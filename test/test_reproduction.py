@@ -18,7 +18,7 @@ import csv
 import math
 import subprocess
 
-from conftest import executable
+from conftest import executable, simulate_bag
 import pytest
 from spall_estimator.reproduction import figures
 from spall_estimator.reproduction.passage import measure_first_passage
@@ -84,9 +84,7 @@ def test_sweep_command_and_local_workers(tmp_path):
 
 
 def test_report_of_a_bag(tmp_path):
-    bag = tmp_path / 'bag'
-    assert run_cli('simulate', '--width', '0.002', '--duration', '1.0', '--out', str(bag),
-                   '--start-stamp', '0', '--quiet').returncode == 0
+    bag = simulate_bag(tmp_path / 'bag', 0.002, 1.0)
     out = tmp_path / 'report.png'
     result = run_cli('report', '--bag', str(bag), '--out', str(out))
     assert result.returncode == 0, result.stderr
