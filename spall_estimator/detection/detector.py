@@ -44,6 +44,7 @@ from bisect import bisect_right
 from collections import deque
 from dataclasses import dataclass
 import math
+import statistics
 from typing import Callable
 
 import numpy as np
@@ -129,6 +130,17 @@ def _lanczos_matrix(a: int, oversample: int) -> npt.NDArray[np.float64]:
     w = np.sinc(d) * np.sinc(d / a)
     w[np.abs(d) >= a] = 0.0
     return w
+
+
+def _median(x: npt.NDArray[np.float64]) -> float:
+    """Median by partition (the upper middle for an even count): no sort, no copies kept."""
+    k = x.size // 2
+    return float(np.partition(x, k)[k])
+
+
+def _mad(x: npt.NDArray[np.float64]) -> float:
+    """Median absolute deviation from the median."""
+    return _median(np.abs(x - _median(x)))
 
 
 _LANCZOS_A = 6
@@ -242,7 +254,11 @@ class EventDetector:
         n = len(self._hp)
         if len(self._raw) < n:
             return
-        out = np.convolve(self._raw, self._hp, mode='valid')
+        # long blocks (offline) by overlap-add FFT, frames directly: the same up to rounding
+        if len(self._raw) > 16 * n:
+            out = signal.oaconvolve(self._raw, self._hp, mode='valid')
+        else:
+            out = np.convolve(self._raw, self._hp, mode='valid')
         first = self._raw0 + self._delay  # index of out[0]
         if self._y0 is None:
             self._y0 = first
@@ -259,17 +275,16 @@ class EventDetector:
         end = self._y0 + len(self._y)
         while end >= self._noise_next and self._noise_next - block >= self._y0:
             seg = self._y[self._noise_next - block - self._y0:self._noise_next - self._y0]
-            med = np.median(seg)
-            self._noise = 1.4826 * float(np.median(np.abs(seg - med)))
+            self._noise = 1.4826 * _mad(seg)
             zseg = np.convolve(seg, self._spike, mode='same')
-            self._noise_z = 1.4826 * float(np.median(np.abs(zseg - np.median(zseg))))
+            self._noise_z = 1.4826 * _mad(zseg)
             # the typical impact depth: the median over ball-pass periods of each period's
             # deepest sample (noise-level for a healthy bearing)
             if self._shaft_hz > 0.0:
                 period = max(int(self.fs / self.ball_pass_hz(self._shaft_hz)), 1)
                 whole = zseg[:len(zseg) // period * period]
                 if whole.size:
-                    self._depth_ref = float(np.median(-whole.reshape(-1, period).min(axis=1)))
+                    self._depth_ref = _median(-whole.reshape(-1, period).min(axis=1))
             # decisions use the block that ended last before the sample in question, so
             # they do not depend on where the frames were cut
             self._blocks.append((self._noise_next, self._noise, self._noise_z, self._depth_ref))
@@ -321,7 +336,7 @@ class EventDetector:
             if isinstance(passage, Passage):
                 found.append(passage)
                 self._depths = (self._depths + [-passage.peak_d])[-32:]
-                self._depth_median = float(np.median(self._depths))
+                self._depth_median = statistics.median(self._depths)
             else:
                 rejected.append(passage)
         self._done = end
