@@ -24,6 +24,7 @@ from spall_estimator.physics import closed_form as cf
 from spall_estimator.physics.bearing import Bearing
 from spall_estimator.physics.general_model import GeneralModel
 from spall_estimator.physics.reduced_model import passage
+from spall_estimator.reproduction.passage import simulate_first_passage
 from spall_estimator.simulation.sensor import Resonance, SensorOptions
 from spall_estimator.simulation.simulator import BearingSimulator
 
@@ -47,24 +48,13 @@ def first_passage(bearing=B, width=2e-3, shaft_hz=20.0, load=F, **kwargs):
     impact, D the first impact's minimum; both are windowed by the model's own events
     (truth), so this measures the model, not a detector.
     """
-    sim = BearingSimulator(bearing, width, shaft_hz, load, **kwargs)
-    period = 1.0 / bearing.ball_pass_frequency_outer(shaft_hz)
-    x = sim.read(int(1.6 * period * FS))
-    events = [e for e in sim.drain_events() if e.ball == 0]
-    kinds = [e.kind for e in events]
-    out = {'x': x, 'events': events, 'kinds': kinds}
-    if 'impact' not in kinds:
+    timing, x, events = simulate_first_passage(width, bearing.inner_mass, shaft_hz, load,
+                                               bearing, FS, **kwargs)
+    out = {'x': x, 'events': events, 'kinds': [e.kind for e in events]}
+    if math.isnan(timing.t_c):
         return out
-    t = np.arange(len(x)) / FS
-    t_entry = events[kinds.index('entry')].time
-    t_c = events[kinds.index('impact')].time
-    win_a = np.flatnonzero((t > t_entry) & (t < t_c))
-    i_a = win_a[np.argmax(x[win_a])]
-    win_d = np.flatnonzero((t > t_c) & (t < t_c + 60e-6))
-    i_d = win_d[np.argmin(x[win_d])]
-    (pa, ya), (pd, yd) = parabolic(x, i_a), parabolic(x, i_d)
-    out.update(t_a=pa / FS, t_d=pd / FS, peak_a=ya, peak_d=yd, t_c=t_c,
-               t_b=events[kinds.index('disconnect')].time if 'disconnect' in kinds else None)
+    out.update(t_a=timing.t_a, t_d=timing.t_d, peak_a=timing.peak_a, peak_d=timing.peak_d,
+               t_c=timing.t_c, t_b=None if math.isnan(timing.t_b) else timing.t_b)
     return out
 
 

@@ -59,6 +59,9 @@ def test_median_interval_covers_the_median():
     # a 95% interval: the binomial spread of 400 trials is about 1.1%
     assert 0.92 <= hits / 400 <= 0.985
     assert median_interval([3.0, 1.0, 2.0]) == (2.0, 1.0, 3.0)
+    # a higher level gives a wider interval
+    x = rng.normal(size=200)
+    assert median_interval(x, 0.99)[1] < median_interval(x, 0.95)[1]
     assert all(math.isnan(v) for v in median_interval([]))
 
 

@@ -40,6 +40,7 @@ from typing import Iterable
 
 import numpy as np
 import numpy.typing as npt
+from scipy.stats import norm
 
 from spall_estimator.detection.detector import DetectorSettings, EventDetector, MERGED
 from spall_estimator.detection.detector import Passage, Rejection
@@ -235,7 +236,7 @@ def median_interval(values: Iterable[float], level: float = 0.95) -> tuple[float
     Median and a distribution-free confidence interval for it.
 
     :param values: samples.
-    :param level: confidence level; only 0.95 is tabulated by the normal quantile 1.96.
+    :param level: confidence level, in (0, 1).
     :returns: ``(median, low, high)``; for fewer than 6 values the interval is the range.
     """
     x = np.sort(np.asarray(list(values), dtype=float))
@@ -245,7 +246,8 @@ def median_interval(values: Iterable[float], level: float = 0.95) -> tuple[float
     med = float(np.median(x))
     if n < 6:
         return med, float(x[0]), float(x[-1])
-    z = 1.959963984540054 if level == 0.95 else 1.959963984540054
+    # the number of values below the median is binomial(n, 1/2): its normal approximation
+    z = float(norm.ppf(0.5 + level / 2.0))
     k = int(math.floor((n - z * math.sqrt(n)) / 2.0))
     k = max(k, 0)
     return med, float(x[k]), float(x[n - 1 - k])

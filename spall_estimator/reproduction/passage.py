@@ -28,6 +28,7 @@ import math
 import numpy as np
 
 from spall_estimator.physics.bearing import Bearing
+from spall_estimator.physics.general_model import ModelEvent
 from spall_estimator.simulation.simulator import BearingSimulator
 
 
@@ -85,6 +86,22 @@ def measure_first_passage(width: float, inner_mass: float = 14.37, shaft_hz: flo
     """
     Simulate until ball 0 has passed the spall and time its events.
 
+    Same arguments as :func:`simulate_first_passage`, which also returns the signal and
+    the model's events.
+
+    :returns: the timing.
+    """
+    return simulate_first_passage(width, inner_mass, shaft_hz, radial_load, bearing,
+                                  sample_rate, **sim_kwargs)[0]
+
+
+def simulate_first_passage(width: float, inner_mass: float = 14.37, shaft_hz: float = 20.0,
+                           radial_load: float | None = None, bearing: Bearing | None = None,
+                           sample_rate: float = 51200.0, **sim_kwargs
+                           ) -> tuple[PassageTiming, np.ndarray, list[ModelEvent]]:
+    """
+    Simulate until ball 0 has passed the spall; time its events, keep signal and events.
+
     :param width: spall width [m].
     :param inner_mass: inner ring mass [kg] (replaces the bearing's).
     :param shaft_hz: shaft speed [Hz].
@@ -92,7 +109,7 @@ def measure_first_passage(width: float, inner_mass: float = 14.37, shaft_hz: flo
     :param bearing: the bearing (Table 1 by default).
     :param sample_rate: output rate [Hz].
     :param sim_kwargs: passed to :class:`BearingSimulator` (``n_sub``, ``model``...).
-    :returns: the timing.
+    :returns: ``(timing, output samples [m/s^2], ball 0's events)``.
     """
     base = bearing or Bearing()
     b = Bearing(**{**asdict(base), 'inner_mass': inner_mass})
@@ -106,7 +123,7 @@ def measure_first_passage(width: float, inner_mass: float = 14.37, shaft_hz: flo
     t_entry = events[kinds.index('entry')].time if 'entry' in kinds else nan
     if 'impact' not in kinds:
         return PassageTiming(width, inner_mass, shaft_hz, load, t_entry, nan, nan, nan, nan,
-                             nan, nan, False)
+                             nan, nan, False), x, events
     t_c = events[kinds.index('impact')].time
     disconnects = 'disconnect' in kinds and kinds.index('disconnect') < kinds.index('impact')
     t_b = events[kinds.index('disconnect')].time if disconnects else nan
@@ -115,8 +132,9 @@ def measure_first_passage(width: float, inner_mass: float = 14.37, shaft_hz: flo
     win_d = np.flatnonzero((t > t_c) & (t < t_c + 60e-6))
     if win_a.size < 3 or win_d.size < 1:
         return PassageTiming(width, inner_mass, shaft_hz, load, t_entry, nan, t_b, t_c, nan,
-                             nan, nan, disconnects)
+                             nan, nan, disconnects), x, events
     (pa, ya) = _parabolic(x, int(win_a[np.argmax(x[win_a])]))
     (pd, yd) = _parabolic(x, int(win_d[np.argmin(x[win_d])]))
-    return PassageTiming(width, inner_mass, shaft_hz, load, t_entry, pa / sample_rate, t_b, t_c,
-                         pd / sample_rate, float(ya), float(yd), disconnects)
+    timing = PassageTiming(width, inner_mass, shaft_hz, load, t_entry, pa / sample_rate, t_b,
+                           t_c, pd / sample_rate, float(ya), float(yd), disconnects)
+    return timing, x, events
