@@ -32,6 +32,7 @@ from spall_estimator.cli.common import operating_point, positive_float, positive
 from spall_estimator.cli.progress import Progress
 from spall_estimator.errors import ConfigError
 from spall_estimator.simulation.sensor import SensorOptions
+from spall_estimator.simulation.shaft import ShaftSchedule
 from spall_estimator.simulation.simulator import BearingSimulator, MODELS
 from spall_estimator.transport import bags
 from spall_estimator.transport import frames as ff
@@ -94,19 +95,15 @@ def run(args: argparse.Namespace) -> int:
     progress = Progress(truth['duration_s'], f'simulating {args.out}',
                         enabled=not args.quiet and truth['duration_s'] >= 2.0)
     with bags.BagWriter(args.out, storage=args.storage, truth=truth) as writer:
-        next_speed = 0.0
-        angle = 0.0
+        shaft = ShaftSchedule(SPEED_RATE_HZ)
         for frame in sim.frames(args.frame_size, n_frames):
             t_ns = start_ns + int(round(frame.t0 * 1e9))
             sec, nsec = ff.split_stamp(t_ns)
             writer.write_frame(ff.AccelFrame(sec, nsec, frame.sample_rate, frame.seq,
                                              frame.samples))
-            while next_speed <= frame.t0 + frame.samples.size / frame.sample_rate:
-                stamp = start_ns + int(round(next_speed * 1e9))
-                writer.write_speed(stamp, frame.shaft_hz,
-                                   math.fmod(angle + 2 * math.pi * shaft_hz * next_speed,
-                                             2 * math.pi))
-                next_speed += 1.0 / SPEED_RATE_HZ
+            for t, angle in shaft.due(frame.t0 + frame.samples.size / frame.sample_rate,
+                                      frame.shaft_hz):
+                writer.write_speed(start_ns + int(round(t * 1e9)), frame.shaft_hz, angle)
             progress.update(sim.time)
     if not args.quiet:
         print(f'wrote {args.out}: {writer.frames_written} frames on {bags.ACCEL_TOPIC}, '

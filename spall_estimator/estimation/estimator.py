@@ -43,7 +43,7 @@ import numpy.typing as npt
 from scipy.stats import norm
 
 from spall_estimator.detection.detector import DetectorSettings, EventDetector, MERGED
-from spall_estimator.detection.detector import Passage, Rejection
+from spall_estimator.detection.detector import Rejection
 from spall_estimator.errors import DomainError
 from spall_estimator.physics import closed_form as cf
 from spall_estimator.physics.bearing import Bearing
@@ -428,7 +428,3 @@ class SpallEstimator:
     def _impact_peak(self) -> float:
         peaks = [-p.peak_d for p in self._window if math.isfinite(p.peak_d)]
         return float(np.median(peaks)) if peaks else math.nan
-
-
-__all__ = ['DEFAULT_METHOD', 'ESTIMATOR_METHODS', 'Estimate', 'PassageEstimate',
-           'SpallEstimator', 'TimingModel', 'median_interval', 'timing_model', 'Passage']

@@ -37,6 +37,7 @@ from spall_estimator.nodes.common import check_update, declare_bearing_node, fra
 from spall_estimator.nodes.common import spin_node
 from spall_estimator.parameters import OPERATING_PARAMS, SIMULATOR_DEFAULTS, SIMULATOR_PARAMS
 from spall_estimator.simulation.sensor import SensorOptions
+from spall_estimator.simulation.shaft import ShaftSchedule
 from spall_estimator.simulation.simulator import BearingSimulator
 from spall_estimator.transport import frames as ff
 from std_msgs.msg import Float64MultiArray
@@ -69,8 +70,7 @@ class BearingSimulatorNode(Node):
         self._first = next(self._frames)
         self._start_ns = self.get_clock().now().nanoseconds
         self._start_wall = time.monotonic()
-        self._next_speed = 0.0
-        self._angle = 0.0
+        self._shaft = ShaftSchedule(SPEED_RATE_HZ)
         self.published = 0
         self.create_timer(0.002, self._tick)
         self.get_logger().info(
@@ -118,18 +118,14 @@ class BearingSimulatorNode(Node):
                                            frame.seq))
             self.published += 1
             end = frame.t0 + frame.samples.size / frame.sample_rate
-            while self._next_speed <= end:
+            for t, angle in self._shaft.due(end, frame.shaft_hz):
                 js = JointState()
-                s_sec, s_nsec = ff.split_stamp(self._start_ns
-                                               + int(round(self._next_speed * 1e9)))
+                s_sec, s_nsec = ff.split_stamp(self._start_ns + int(round(t * 1e9)))
                 js.header.stamp.sec, js.header.stamp.nanosec = s_sec, s_nsec
                 js.name = ['shaft']
-                self._angle = math.fmod(self._angle + 2 * math.pi * frame.shaft_hz
-                                        / SPEED_RATE_HZ, 2 * math.pi)
-                js.position = [self._angle]
+                js.position = [angle]
                 js.velocity = [2.0 * math.pi * frame.shaft_hz]
                 self.joint_pub.publish(js)
-                self._next_speed += 1.0 / SPEED_RATE_HZ
 
 
 def main(args=None) -> int:

@@ -122,21 +122,21 @@ class Kinematics:
         return pos, vel
 
     # ------------------------------------------------------- Cartesian model
-    def _h(self, t: float, approx: bool) -> float:
+    def _vx(self, approx: bool) -> float:
+        """Outward speed of the ball at disconnection, Eq. 10 (or Eq. 11) [m/s]."""
         r, d, v = self.ball_radius, self.delta, self.tangential_speed
         if approx:
-            vx = 2.0 * v * math.sqrt(d / (2.0 * r))
-        else:
-            vx = v * math.sqrt(d * (2.0 * r - d)) / (r - d)
-        return d - r + vx * t + 0.5 * self.flight_acceleration * t * t
+            return 2.0 * v * math.sqrt(d / (2.0 * r))
+        return v * math.sqrt(d * (2.0 * r - d)) / (r - d)
+
+    def _h(self, t: float, approx: bool) -> float:
+        d, r = self.delta, self.ball_radius
+        return d - r + self._vx(approx) * t + 0.5 * self.flight_acceleration * t * t
 
     def _cartesian_max_time(self, approx: bool) -> float:
         """Time at which the ball centre falls to the edge level (``h = 0``) [s]."""
-        r, d, v = self.ball_radius, self.delta, self.tangential_speed
-        if approx:
-            vx = 2.0 * v * math.sqrt(d / (2.0 * r))
-        else:
-            vx = v * math.sqrt(d * (2.0 * r - d)) / (r - d)
+        r, d = self.ball_radius, self.delta
+        vx = self._vx(approx)
         a = 0.5 * self.flight_acceleration
         c = d - r
         if a == 0.0:
@@ -263,10 +263,9 @@ class Kinematics:
             raise DomainError(
                 f'spall depth {d_floor:g} m must exceed the deflection delta = '
                 f'{self.delta:g} m for the ball to fly')
-        r, d, v = self.ball_radius, self.delta, self.tangential_speed
-        vx = v * math.sqrt(d * (2.0 * r - d)) / (r - d)
+        vx = self._vx(False)
         a = 0.5 * self.flight_acceleration
-        c = -(d_floor - d)
+        c = -(d_floor - self.delta)
         return (-vx + math.sqrt(vx * vx - 4.0 * a * c)) / (2.0 * a)
 
 

@@ -52,9 +52,9 @@ from spall_estimator.physics.bearing import Bearing
 
 # --- indices into the parameter vector handed to the kernel ----------------------------
 P_N_BALLS, P_RB, P_RIR, P_ROR, P_MB, P_MI, P_MO, P_KO, P_CO, P_G, P_KI, P_KOC, P_N = range(13)
-P_C, P_LOAD, P_W0, P_ALPHA, P_RE, P_DEPTH, P_VPL, P_E, P_MEFF, P_PRE, P_POST = range(13, 24)
-P_SPALL, P_WEIGHT = 24, 25
-N_PARAMS = 26
+P_C, P_LOAD, P_W0, P_ALPHA, P_RE, P_DEPTH, P_VPL, P_E, P_PRE, P_POST = range(13, 23)
+P_SPALL, P_WEIGHT = 23, 24
+N_PARAMS = 25
 
 # --- event kinds logged by the kernel ------------------------------------------------
 EV_ENTRY = 0        # ball centre passes the leading edge's azimuth
@@ -556,7 +556,6 @@ class GeneralModel:
         p[P_DEPTH] = b.spall_depth
         p[P_VPL] = b.plastic_impact_speed
         p[P_E] = b.restitution
-        p[P_MEFF] = b.ball_mass * b.outer_mass / (b.ball_mass + b.outer_mass)
         p[P_SPALL] = 1.0 if self.width > 0.0 else 0.0
         chord = self.width / (2.0 * (b.outer_raceway_radius + b.edge_radius))
         p[P_ALPHA] = math.asin(min(chord, 1.0))
