@@ -18,17 +18,20 @@ Accuracy of the spall-width estimate on the project's general model (issue 5).
 Table 1 bearing; widths 0.75-4.5 mm; inner rings of 14.37, 40 and 110 kg (radial
 load m_i g); shaft speeds 10, 20 and 40 rps; 2 s of signal each; without noise and
 with white noise whose std is 10% of the impact peak of that run's clean signal
-(the first impact's spike, as the detector measures it on the clean run).
+(the acceleration extreme at D, median over the clean run's passages, or the depth of
+the impact's sharp part where that is larger; the deepest trough where no ball flies).
 For every run the same frames go through the estimator with each method; the
 table gives the mean absolute width error per method, and the worst case.
 
 Run: .venv/bin/python benchmarks/eval_accuracy.py [--seconds S] [--workers N] [--csv FILE]
+     [--cache DIR]
 """
 
 import argparse
 from concurrent.futures import ProcessPoolExecutor
 import csv
 import itertools
+import os
 
 import numpy as np
 from spall_estimator.estimation.estimator import SpallEstimator
@@ -41,28 +44,49 @@ SPEEDS = (10.0, 20.0, 40.0)
 METHODS = ('polar-exact', 'polar', 'cartesian', 'reference', 'arc')
 
 
+def simulate(width, mass, hz, seconds, cache):
+    """Clean signal of one run [m/s^2] and its sample rate [Hz], from the cache if there."""
+    path = None
+    if cache:
+        os.makedirs(cache, exist_ok=True)
+        path = os.path.join(cache, f'{width * 1e6:.0f}um_{mass:g}kg_{hz:g}hz_{seconds:g}s.npy')
+        if os.path.exists(path):
+            return np.load(path), 51200.0
+    bearing = Bearing(inner_mass=mass)
+    sim = BearingSimulator(bearing, width, hz, mass * bearing.gravity)
+    clean = sim.read(int(seconds * sim.sample_rate))
+    if path:
+        np.save(path, clean)
+    return clean, sim.sample_rate
+
+
 def run_case(case):
-    width, mass, hz, seconds = case
+    width, mass, hz, seconds, cache = case
     bearing = Bearing(inner_mass=mass)
     load = mass * bearing.gravity
-    sim = BearingSimulator(bearing, width, hz, load)
-    n = int(seconds * sim.sample_rate)
-    clean = sim.read(n)
-    # the impact peak: the first impact's extreme as the detector sees it on the clean run
-    probe = SpallEstimator(bearing, sim.sample_rate, load, window_passes=10_000)
+    clean, fs = simulate(width, mass, hz, seconds, cache)
+    n = clean.size
+    # the impact peak: the acceleration extreme at D (the clean run's passages, median)
+    # a run whose balls do not fly has no impact: its deepest trough stands in for it
+    probe = SpallEstimator(bearing, fs, load, window_passes=10_000)
     for k in range(0, n - 1023, 1024):
-        probe.process(clean[k:k + 1024], k / sim.sample_rate, hz)
-    peak = probe.estimate().impact_peak
-    sigma = 0.1 * (peak if np.isfinite(peak) else float(-clean.min()))
+        probe.process(clean[k:k + 1024], k / fs, hz)
+    at_d = [np.abs(clean[max(i - 1, 0):i + 2]).max()
+            for i in (int(round(p.t_d * fs)) for p in probe.passes)]
+    # (or the depth of its sharp part, where the impact strikes a ring still accelerating
+    # upwards)
+    peak = max(float(np.median(at_d)), probe.estimate().impact_peak) if at_d \
+        else float(-clean.min())
+    sigma = 0.1 * peak
     rng = np.random.default_rng(int(width * 1e6) + int(mass) * 7 + int(hz))
     noisy = clean + rng.normal(0.0, sigma, n)
     rows = []
     for label, x in (('clean', clean), ('noisy', noisy)):
         for method in METHODS:
-            est = SpallEstimator(bearing, sim.sample_rate, load, method=method,
+            est = SpallEstimator(bearing, fs, load, method=method,
                                  window_passes=10_000)
             for k in range(0, n - 1023, 1024):
-                est.process(x[k:k + 1024], k / sim.sample_rate, hz)
+                est.process(x[k:k + 1024], k / fs, hz)
             e = est.estimate()
             rows.append({'width_mm': width * 1e3, 'mass_kg': mass, 'shaft_hz': hz,
                          'noise': label, 'noise_std': sigma if label == 'noisy' else 0.0,
@@ -74,13 +98,23 @@ def run_case(case):
     return rows
 
 
+def claim_error(row):
+    """Absolute error of a run [%]: a below-bound flag is right when the width is at most it."""
+    if 'below_lower_bound' in row['flags'] and row['width_mm'] <= row['estimate_mm']:
+        return 0.0
+    return abs(row['error_pct'])
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
     parser.add_argument('--seconds', type=float, default=2.0)
     parser.add_argument('--workers', type=int, default=2)
     parser.add_argument('--csv', default=None, help='write every run to this CSV file')
+    parser.add_argument('--cache', default=None,
+                        help='keep the simulated signals in this folder and reuse them')
     args = parser.parse_args()
-    cases = [(w, m, s, args.seconds) for w, m, s in itertools.product(WIDTHS, MASSES, SPEEDS)]
+    cases = [(w, m, s, args.seconds, args.cache)
+             for w, m, s in itertools.product(WIDTHS, MASSES, SPEEDS)]
     with ProcessPoolExecutor(max_workers=args.workers) as pool:
         rows = [r for batch in pool.map(run_case, cases) for r in batch]
     if args.csv:
@@ -90,22 +124,24 @@ def main() -> None:
             writer.writerows(rows)
     print(f'{len(cases)} runs of {args.seconds:g} s: widths {WIDTHS[0] * 1e3:g}-'
           f'{WIDTHS[-1] * 1e3:g} mm, inner rings {MASSES} kg, speeds {SPEEDS} rps')
-    print('runs flagged below_lower_bound (the estimator says: at most the bound) are left '
-          'out of the errors and counted; a run with no estimate counts as 100%')
+    print('a run flagged below_lower_bound reports "at most the bound": its error is 0 when the '
+          "true width is at most the bound, else the bound's; a run without an estimate "
+          'counts as 100%. Last column: the bound taken as the width')
     print(f'{"method":<14}{"noise":<8}{"mean |err| %":>14}{"max |err| %":>13}'
-          f'{"flagged":>9}{"worst case":>28}')
+          f'{"flagged":>9}{"worst case":>28}{"bound as width":>16}')
     for method in METHODS:
         for label in ('clean', 'noisy'):
             sel = [r for r in rows if r['method'] == method and r['noise'] == label]
-            flagged = [r for r in sel if 'below_lower_bound' in r['flags']]
-            sel = [r for r in sel if 'below_lower_bound' not in r['flags']]
-            errs = np.array([abs(r['error_pct']) for r in sel])
+            errs = np.array([claim_error(r) for r in sel])
+            as_width = np.array([abs(r['error_pct']) for r in sel])
             errs = np.where(np.isfinite(errs), errs, 100.0)
+            as_width = np.where(np.isfinite(as_width), as_width, 100.0)
+            flagged = sum('below_lower_bound' in r['flags'] for r in sel)
             worst = sel[int(np.argmax(errs))]
             where = (f"{worst['width_mm']:g} mm {worst['mass_kg']:g} kg "
                      f"{worst['shaft_hz']:g} rps")
             print(f'{method:<14}{label:<8}{errs.mean():>14.2f}{errs.max():>13.2f}'
-                  f'{len(flagged):>9}{where:>28}')
+                  f'{flagged:>9}{where:>28}{as_width.mean():>16.2f}')
     for label in ('clean', 'noisy'):
         print(f'\npolar-exact, {label}: error % by width (rows) and inner ring / speed '
               '(B: flagged below the lower bound)')

@@ -97,6 +97,35 @@ def test_accuracy_on_the_general_model(noise_fraction, mean_bound):
     assert max(errors) < 1.5 * mean_bound, errors
 
 
+@pytest.mark.parametrize('hz', [10.0, 20.0])
+def test_below_the_lower_bound_is_flagged_not_guessed(hz):
+    """0.75 mm under the 110 kg ring: no ball flies (the bound is 0.91 mm)."""
+    bearing = Bearing(inner_mass=110.0)
+    load = 110.0 * 9.81
+    bound = timing_model(bearing, hz, load).lower_bound
+    assert bound > 0.75e-3
+    x = BearingSimulator(bearing, 0.75e-3, hz, load).read(int(1.0 * FS))
+    # clean, and with noise of 10% of the deepest trough (there is no impact to scale by)
+    for noise in (0.0, 0.1 * -x.min()):
+        y = x + np.random.default_rng(4).normal(0.0, noise, x.size) if noise else x
+        est = SpallEstimator(bearing, FS, load, window_passes=100000)
+        for k in range(0, len(y), 1024):
+            est.process(y[k:k + 1024], k / FS, hz)
+        e = est.estimate()
+        assert 'below_lower_bound' in e.flags, (hz, noise, e)
+        assert_allclose(e.width, bound, rtol=1e-3)
+        assert e.ci[0] <= 0.75e-3 <= e.ci[1]
+
+
+def test_impact_after_a_sharp_de_stress_onset():
+    # at 110 kg and 40 rps the de-stress starts with a kink as sharp as an impact; the
+    # impact is the fall after it, 6 samples later
+    bearing = Bearing(inner_mass=110.0)
+    e = run_estimator(bearing, 1.5e-3, 40.0, 110.0 * 9.81, seconds=0.5)
+    assert e.flags == ()
+    assert_allclose(e.width, 1.5e-3, rtol=0.02)
+
+
 def test_load_aware_beats_the_literature_expression():
     bearing = Bearing(inner_mass=110.0)
     exact = run_estimator(bearing, 2e-3, 20.0, 110 * 9.81)

@@ -55,6 +55,17 @@ from scipy import signal
 #: reason of a rejection where the de-stress runs into the impact: the flight is shorter
 #: than the sampling resolves, the spall is at its lower bound
 MERGED = 'A and D merge: the flight is too short to resolve (spall at the lower bound)'
+#: reason of a rejection where the impact candidate is not a sharp spike but the corner of
+#: the broad re-loading pulse: the ball does not fly, or its impact is hidden in the fall
+#: from A (spall at the lower bound)
+NOT_SHARP = ('no sharp impact: the ball does not leave the raceways, or its flight is too '
+             'short to resolve (spall at the lower bound)')
+#: rejections that say the flight is unresolvable rather than that the signal is unclear
+UNRESOLVED = (MERGED, NOT_SHARP)
+#: reason of a rejection where nothing rises above the noise before the impact candidate
+NO_DESTRESS = 'no de-stress above the noise before the impact'
+#: reason of a rejection where a weak de-stress is followed by no sharp impact
+NO_IMPACT = 'no sharp impact after a weak de-stress'
 
 
 @dataclass(frozen=True)
@@ -111,6 +122,13 @@ class DetectorSettings:
     :param impact_smooth: std of the Gaussian whose smoothed copy is subtracted to
         isolate the impacts' sharp spikes from broad pulses (de-stress, re-loading)
         [samples].
+    :param destress_clear_sigma: a de-stress this many noise standard deviations high
+        marks a spall even where its impact cannot be resolved [1].
+    :param sharp_smooth: std of the narrower Gaussian of the sharpness test [samples].
+    :param impact_sharpness: least ratio of the spike depth at ``sharp_smooth`` to that at
+        ``impact_smooth`` [1]. An impact lasts less than a sample, so its spike is the
+        sensor's impulse response, for which the ratio is about 0.64 at the defaults;
+        the curvature of a broad pulse gives 0.2-0.5.
     """
 
     highpass_hz: float = 400.0
@@ -120,6 +138,9 @@ class DetectorSettings:
     noise_block: int = 4096
     smooth_samples: float = 1.0
     impact_smooth: float = 2.5
+    destress_clear_sigma: float = 6.0
+    sharp_smooth: float = 1.5
+    impact_sharpness: float = 0.7
 
 
 def _lanczos_matrix(a: int, oversample: int) -> npt.NDArray[np.float64]:
@@ -130,6 +151,15 @@ def _lanczos_matrix(a: int, oversample: int) -> npt.NDArray[np.float64]:
     w = np.sinc(d) * np.sinc(d / a)
     w[np.abs(d) >= a] = 0.0
     return w
+
+
+def _spike_kernel(sigma: float, radius: int) -> npt.NDArray[np.float64]:
+    """Identity minus a unit-sum Gaussian of std ``sigma`` [samples], ``2 radius + 1`` taps."""
+    k = np.arange(-radius, radius + 1)
+    g = np.exp(-0.5 * (k / sigma) ** 2)
+    out = -g / g.sum()
+    out[radius] += 1.0
+    return out
 
 
 def _median(x: npt.NDArray[np.float64]) -> float:
@@ -196,12 +226,10 @@ class EventDetector:
         self._smooth /= self._smooth.sum()
         self._smooth_r = radius
         # spike filter: identity minus a Gaussian low-pass (symmetric: no timing shift)
-        radius = int(math.ceil(4 * s.impact_smooth))
-        k = np.arange(-radius, radius + 1)
-        g = np.exp(-0.5 * (k / s.impact_smooth) ** 2)
-        self._spike = -g / g.sum()
-        self._spike[radius] += 1.0
+        radius = int(math.ceil(4 * max(s.impact_smooth, s.sharp_smooth)))
+        self._spike = _spike_kernel(s.impact_smooth, radius)
         self._spike_r = radius
+        self._sharp = _spike_kernel(s.sharp_smooth, radius)
         self.reset()
 
     def reset(self) -> None:
@@ -217,6 +245,7 @@ class EventDetector:
         self._noise: float | None = None
         self._noise_z = 0.0
         self._depth_ref = 0.0
+        self._destress_snr = 0.0
         self._blocks: deque[tuple[int, float, float, float]] = deque(maxlen=256)
         self._noise_next = 0              # end index of the next noise block (set below)
         self._depths: list[float] = []
@@ -227,6 +256,17 @@ class EventDetector:
     def noise(self) -> float | None:
         """Robust noise level of the latest complete block [m/s^2], or None while warming up."""
         return self._noise
+
+    @property
+    def destress_snr(self) -> float:
+        """
+        Typical de-stress of the latest block, in noise standard deviations [1].
+
+        The median over the block's ball-pass periods of each period's highest sample of
+        the high-passed signal: about 3 for noise alone, well above it when balls unload
+        the ring once a period, whether or not they then fly and strike.
+        """
+        return self._destress_snr
 
     def process(self, samples: npt.ArrayLike, t0: float, shaft_hz: float
                 ) -> tuple[list[Passage], list[Rejection]]:
@@ -285,6 +325,9 @@ class EventDetector:
                 whole = zseg[:len(zseg) // period * period]
                 if whole.size:
                     self._depth_ref = _median(-whole.reshape(-1, period).min(axis=1))
+                    # and the typical de-stress: each period's highest sample, in noise stds
+                    rise = seg[:whole.size].reshape(-1, period).max(axis=1)
+                    self._destress_snr = _median(rise) / max(self._noise, 1e-12)
             # decisions use the block that ended last before the sample in question, so
             # they do not depend on where the frames were cut
             self._blocks.append((self._noise_next, self._noise, self._noise_z, self._depth_ref))
@@ -331,6 +374,10 @@ class EventDetector:
             floor = max(floor, self.settings.impact_fraction * self._depth_median)
             if not z[i - start + 1] < -floor:
                 continue
+            if y[i - y0] >= y[i - 2 - y0]:
+                # the impact strikes the ring downwards: its acceleration falls into D. A
+                # sharp rise (the onset of a de-stress) is no impact
+                continue
             self._last_d = i
             passage = self._passage(i, t_min, t_max, max(noise, 1e-12))
             if isinstance(passage, Passage):
@@ -352,6 +399,10 @@ class EventDetector:
         zs = np.convolve(y[i_d - 8 - r - y0:i_d + 8 + r + 1 - y0], self._spike, mode='valid')
         pd, vd = _lanczos_extreme(zs, 8, -1.0)
         t_d = t_origin + (i_d - 8 + pd) / fs
+        # sharpness: the spike seen through the narrower filter, at the sample nearest D
+        k = int(round(pd))
+        narrow = float(np.dot(y[i_d - 8 + k - r - y0:i_d - 8 + k + r + 1 - y0], self._sharp))
+        sharp = narrow < self.settings.impact_sharpness * zs[k]
         lo = i_d - int(math.ceil(t_max * fs)) - 2
         hi = i_d - max(int(math.floor(t_min * fs)), 1)
         r = self._smooth_r
@@ -362,9 +413,13 @@ class EventDetector:
         sm = np.convolve(win, self._smooth, mode='valid')  # indices lo - m .. hi + m
         j = m + int(np.argmax(sm[m:-m]))
         if sm[j] < self.settings.destress_sigma * noise * 0.7:
-            return Rejection(t_d, 'no de-stress above the noise before the impact')
+            return Rejection(t_d, NO_DESTRESS)
+        # a passage is unresolvable (rather than unclear) only after a clear de-stress
+        clear = sm[j] >= self.settings.destress_clear_sigma * noise
+        if not sharp:
+            return Rejection(t_d, NOT_SHARP if clear else NO_IMPACT)
         if j == len(sm) - m - 1:
-            return Rejection(t_d, MERGED)
+            return Rejection(t_d, MERGED if clear else NO_IMPACT)
         if j == m:
             return Rejection(t_d, 'the de-stress maximum lies on the edge of the window')
         pa, va = _lanczos_extreme(sm, j, 1.0)

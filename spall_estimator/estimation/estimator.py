@@ -42,7 +42,7 @@ import numpy as np
 import numpy.typing as npt
 from scipy.stats import norm
 
-from spall_estimator.detection.detector import DetectorSettings, EventDetector, MERGED
+from spall_estimator.detection.detector import DetectorSettings, EventDetector, UNRESOLVED
 from spall_estimator.detection.detector import Rejection
 from spall_estimator.errors import DomainError
 from spall_estimator.physics import closed_form as cf
@@ -383,7 +383,7 @@ class SpallEstimator:
         found, rejected = self._detector.process(samples, t0, float(shaft_hz))
         self.n_rejected += len(rejected)
         self.rejections.extend(rejected)
-        self._recent.extend(r.reason == MERGED for r in rejected)
+        self._recent.extend(r.reason in UNRESOLVED for r in rejected)
         self._recent.extend(False for _ in found)
         out = [self._estimate_passage(p.t_a, p.t_d, p.shaft_hz, p.peak_a, p.peak_d)
                for p in found]
@@ -415,6 +415,14 @@ class SpallEstimator:
             flags.add(FLAG_BELOW_BOUND)
             return Estimate(bound, (0.0, bound), tti, len(widths), self.n_rejected,
                             self.method, tuple(sorted(flags)), self._impact_peak())
+        clear = self._detector.settings.destress_clear_sigma
+        if not widths and self._detector.destress_snr >= clear:
+            # balls unload the ring once a ball-pass period but none strikes: they stay
+            # in dual point contact, the spall is at most the lower bound
+            bound = self._model(self._speed_hz).lower_bound if self._speed_hz > 0 else math.nan
+            flags.add(FLAG_BELOW_BOUND)
+            return Estimate(bound, (0.0, bound), tti, 0, self.n_rejected, self.method,
+                            tuple(sorted(flags)), math.nan)
         if len(widths) < 6:
             flags.add(FLAG_FEW)
         if widths:
