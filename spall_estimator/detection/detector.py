@@ -21,7 +21,8 @@ struck downwards by the ball's impact on the trailing edge (D, the impact's
 extreme); see Fig. 12 of the paper. The detector
 
 1. removes the slow part of the signal (offset, ring modes below ``highpass_hz``)
-   with a linear-phase FIR whose delay is compensated;
+   with a linear-phase high-pass (the signal minus three cascaded moving averages)
+   whose delay is compensated;
 2. measures the noise robustly (median absolute deviation) on fixed blocks of
    the stream;
 3. takes as D the first strong negative extreme of each passage (later bounces
@@ -49,7 +50,8 @@ from typing import Callable
 
 import numpy as np
 import numpy.typing as npt
-from scipy import signal
+
+from spall_estimator.detection import kernels
 
 
 #: reason of a rejection where the de-stress runs into the impact: the flight is shorter
@@ -153,6 +155,11 @@ def _lanczos_matrix(a: int, oversample: int) -> npt.NDArray[np.float64]:
     return w
 
 
+#: ``u`` where ``sinc(u) ** 3 = 1/2``: three moving averages of ``L`` samples have half gain
+#: at ``u fs / L``
+_BOX_HALF_GAIN = 0.3659
+
+
 def _spike_kernel(sigma: float, radius: int) -> npt.NDArray[np.float64]:
     """Identity minus a unit-sum Gaussian of std ``sigma`` [samples], ``2 radius + 1`` taps."""
     k = np.arange(-radius, radius + 1)
@@ -178,22 +185,6 @@ _LANCZOS_OVERSAMPLE = 32
 _LANCZOS = _lanczos_matrix(_LANCZOS_A, _LANCZOS_OVERSAMPLE)
 
 
-def _lanczos_extreme(y: npt.NDArray[np.float64], i: int, sign: float) -> tuple[float, float]:
-    """Sub-sample extreme near sample i of a band-limited signal (windowed sinc)."""
-    a = _LANCZOS_A
-    if i - a < 0 or i + a + 2 > len(y):
-        return float(i), float(y[i])
-    vals = _LANCZOS @ y[i - a:i + a + 2]
-    j = int(np.argmax(sign * vals))
-    step = 1.0 / _LANCZOS_OVERSAMPLE
-    pos = -1.0 + j * step
-    if 0 < j < len(vals) - 1:
-        y0, y1, y2 = sign * vals[j - 1], sign * vals[j], sign * vals[j + 1]
-        den = y0 - 2.0 * y1 + y2
-        pos += (0.5 * (y0 - y2) / den if den != 0.0 else 0.0) * step
-    return float(i + pos), float(vals[j])
-
-
 class EventDetector:
     """
     Find A and D of every ball passage in a stream of frames.
@@ -216,10 +207,13 @@ class EventDetector:
         self.tti_window = tti_window
         self.ball_pass_hz = ball_pass_hz
         s = self.settings
-        ntaps = int(round(2.0 * self.fs / s.highpass_hz)) | 1
-        self._hp = signal.firwin(ntaps, s.highpass_hz, pass_zero=False, fs=self.fs,
-                                 window='blackman')
-        self._delay = (ntaps - 1) // 2
+        # the baseline: three cascaded moving averages (a quadratic B-spline, linear phase,
+        # sidelobes below -40 dB) whose gain is one half at highpass_hz; the high-pass is
+        # the signal minus it (kernels.highpass). Running sums make it cost the same at
+        # any cut-off
+        self._box = max(int(round(_BOX_HALF_GAIN * self.fs / s.highpass_hz)) | 1, 3)
+        self._hp_taps = 3 * (self._box - 1) + 1
+        self._delay = (self._hp_taps - 1) // 2
         radius = int(math.ceil(4 * s.smooth_samples))
         k = np.arange(-radius, radius + 1)
         self._smooth = np.exp(-0.5 * (k / s.smooth_samples) ** 2)
@@ -237,6 +231,7 @@ class EventDetector:
         self._raw = np.zeros(0)          # raw samples from index _raw0
         self._raw0 = 0
         self._y = np.zeros(0)            # high-passed samples from index _y0
+        self._z = np.zeros(0)            # their spike-filtered copy, on the same indices
         self._y0 = None
         self._n_in = 0                   # samples received since the reset
         self._t_origin = None            # stream time of index 0
@@ -291,19 +286,22 @@ class EventDetector:
 
     # ------------------------------------------------------------------ stages
     def _filter(self) -> None:
-        n = len(self._hp)
+        n = self._hp_taps
         if len(self._raw) < n:
             return
-        # long blocks (offline) by overlap-add FFT, frames directly: the same up to rounding
-        if len(self._raw) > 16 * n:
-            out = signal.oaconvolve(self._raw, self._hp, mode='valid')
-        else:
-            out = np.convolve(self._raw, self._hp, mode='valid')
+        out = kernels.highpass(self._raw, self._box)
         first = self._raw0 + self._delay  # index of out[0]
         if self._y0 is None:
             self._y0 = first
             self._noise_next = first + self.settings.noise_block
         self._y = np.concatenate([self._y, out])
+        # the spike filter, once per sample, where its whole support has arrived
+        r = self._spike_r
+        have, want = len(self._z), len(self._y) - r
+        if want > have:
+            first_z = max(have, r)
+            new = np.convolve(self._y[first_z - r:want + r], self._spike, mode='valid')
+            self._z = np.concatenate([self._z, np.zeros(first_z - have), new])
         keep = n - 1
         self._raw0 += len(self._raw) - keep
         self._raw = self._raw[-keep:]
@@ -312,11 +310,11 @@ class EventDetector:
         block = self.settings.noise_block
         if self._y0 is None:
             return
-        end = self._y0 + len(self._y)
+        end = self._y0 + len(self._z)
         while end >= self._noise_next and self._noise_next - block >= self._y0:
             seg = self._y[self._noise_next - block - self._y0:self._noise_next - self._y0]
             self._noise = 1.4826 * _mad(seg)
-            zseg = np.convolve(seg, self._spike, mode='same')
+            zseg = self._z[self._noise_next - block - self._y0:self._noise_next - self._y0]
             self._noise_z = 1.4826 * _mad(zseg)
             # the typical impact depth: the median over ball-pass periods of each period's
             # deepest sample (noise-level for a healthy bearing)
@@ -357,15 +355,14 @@ class EventDetector:
         if end <= start:
             self._trim()
             return found, rejected
-        lo = start - 1 - r
-        z = np.convolve(y[lo - y0:end + 1 + r - y0], self._spike, mode='valid')  # start-1..end
+        z = self._z[start - 1 - y0:end + 1 - y0]  # start-1 .. end
         mid = z[1:-1]
         ends = [b[0] for b in self._blocks]
         least = min(max(self.settings.impact_sigma * max(b[2], 1e-12),
                         self.settings.impact_fraction * b[3]) for b in self._blocks)
         least = max(least, self.settings.impact_fraction * self._depth_median)
         cand = np.flatnonzero((mid < -least) & (mid <= z[:-2]) & (mid < z[2:])) + start
-        for i in cand:
+        for i in cand.tolist():
             if i - self._last_d < sep:
                 continue
             _, noise, noise_z, depth_ref = self._blocks[bisect_right(ends, i) - 1]
@@ -392,38 +389,30 @@ class EventDetector:
 
     def _passage(self, i_d: int, t_min: float, t_max: float, noise: float):
         fs = self.fs
-        y = self._y
         y0 = self._y0
-        t_origin = self._t_origin
-        r = self._spike_r
-        zs = np.convolve(y[i_d - 8 - r - y0:i_d + 8 + r + 1 - y0], self._spike, mode='valid')
-        pd, vd = _lanczos_extreme(zs, 8, -1.0)
-        t_d = t_origin + (i_d - 8 + pd) / fs
-        # sharpness: the spike seen through the narrower filter, at the sample nearest D
-        k = int(round(pd))
-        narrow = float(np.dot(y[i_d - 8 + k - r - y0:i_d - 8 + k + r + 1 - y0], self._sharp))
-        sharp = narrow < self.settings.impact_sharpness * zs[k]
         lo = i_d - int(math.ceil(t_max * fs)) - 2
         hi = i_d - max(int(math.floor(t_min * fs)), 1)
-        r = self._smooth_r
         m = 8  # margin for the interpolation around the maximum
-        if lo - r - m < y0:
-            return Rejection(t_d, 'not enough signal before the impact')
-        win = y[lo - r - m - y0:hi + r + m + 1 - y0]
-        sm = np.convolve(win, self._smooth, mode='valid')  # indices lo - m .. hi + m
-        j = m + int(np.argmax(sm[m:-m]))
-        if sm[j] < self.settings.destress_sigma * noise * 0.7:
+        t_d_guess = self._t_origin + i_d / fs
+        if lo - self._smooth_r - m < y0:
+            return Rejection(t_d_guess, 'not enough signal before the impact')
+        pd, vd, narrow, pa, va, where, top = kernels.impact_and_destress(
+            self._y, self._z, i_d - y0, lo - y0, hi - y0, self._sharp, self._smooth, _LANCZOS,
+            _LANCZOS_OVERSAMPLE, m)
+        t_d = self._t_origin + (y0 + pd) / fs
+        # sharpness: the spike seen through the narrower filter, at the sample nearest D
+        sharp = narrow < self.settings.impact_sharpness * self._z[int(round(pd))]
+        if top < self.settings.destress_sigma * noise * 0.7:
             return Rejection(t_d, NO_DESTRESS)
         # a passage is unresolvable (rather than unclear) only after a clear de-stress
-        clear = sm[j] >= self.settings.destress_clear_sigma * noise
+        clear = top >= self.settings.destress_clear_sigma * noise
         if not sharp:
             return Rejection(t_d, NOT_SHARP if clear else NO_IMPACT)
-        if j == len(sm) - m - 1:
+        if where == 2:
             return Rejection(t_d, MERGED if clear else NO_IMPACT)
-        if j == m:
+        if where == 1:
             return Rejection(t_d, 'the de-stress maximum lies on the edge of the window')
-        pa, va = _lanczos_extreme(sm, j, 1.0)
-        t_a = t_origin + (lo - m + pa) / fs
+        t_a = self._t_origin + (y0 + pa) / fs
         if not t_a < t_d:
             return Rejection(t_d, 'A does not precede D')
         return Passage(t_a=t_a, t_d=t_d, peak_a=va, peak_d=vd, noise=noise,
@@ -438,4 +427,5 @@ class EventDetector:
         cut = len(self._y) - keep
         if cut > 0:
             self._y = self._y[cut:]
+            self._z = self._z[cut:]
             self._y0 += cut

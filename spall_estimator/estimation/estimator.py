@@ -128,11 +128,23 @@ class TimingModel:
             width is the lower bound (an upper limit), beyond the floor limit it is
             the floor limit (a lower limit).
         """
-        if tti_ad < self.tti_ad[0]:
-            return self.lower_bound, (FLAG_BELOW_BOUND,)
-        if tti_ad > self.tti_ad[-1]:
-            return self.floor_width, (FLAG_BEYOND_FLOOR,)
-        return float(np.interp(tti_ad, self.tti_ad, self.widths)), ()
+        widths, flags = self.widths_of([tti_ad])
+        return widths[0], flags[0]
+
+    def widths_of(self, tti_ad: Iterable[float]
+                  ) -> tuple[list[float], list[tuple[str, ...]]]:
+        """
+        Widths of many measured A-to-D times, as :meth:`width` gives them one by one.
+
+        :param tti_ad: ``t_D - t_A`` of each passage [s].
+        :returns: ``(widths [m], flags of each)``.
+        """
+        t = np.asarray(list(tti_ad), dtype=float)
+        widths = np.interp(t, self.tti_ad, self.widths).tolist()  # clamps to the ends
+        lo, hi = self.window
+        flags = [(FLAG_BELOW_BOUND,) if v < lo else (FLAG_BEYOND_FLOOR,) if v > hi else ()
+                 for v in t.tolist()]
+        return widths, flags
 
 
 @lru_cache(maxsize=64)
@@ -285,6 +297,7 @@ class SpallEstimator:
         self.rejections: deque[Rejection] = deque(maxlen=100)
         self._flags: set[str] = set()
         self._speed_hz = math.nan
+        self._models: dict[tuple[float, float, str], TimingModel] = {}
         self._detector = EventDetector(self.sample_rate, self._tti_window,
                                        bearing.ball_pass_frequency_outer, settings)
         self._check_load(radial_load)
@@ -326,9 +339,16 @@ class SpallEstimator:
                                                        p.peak_d))
 
     def _model(self, shaft_hz: float) -> TimingModel:
-        # quantise the speed to 0.05% so slow drifts reuse the cached tables
-        q = float(f'{shaft_hz:.4g}')
-        return timing_model(self.bearing, q, self.radial_load, self.method)
+        key = (shaft_hz, self.radial_load, self.method)
+        model = self._models.get(key)
+        if model is None:
+            if len(self._models) > 256:
+                self._models.clear()
+            # quantise the speed to 0.05% so slow drifts reuse the cached tables
+            q = float(f'{shaft_hz:.4g}')
+            model = self._models[key] = timing_model(self.bearing, q, self.radial_load,
+                                                     self.method)
+        return model
 
     def _tti_window(self, shaft_hz: float) -> tuple[float, float]:
         lo, hi = self._model(shaft_hz).window
@@ -385,8 +405,12 @@ class SpallEstimator:
         self.rejections.extend(rejected)
         self._recent.extend(r.reason in UNRESOLVED for r in rejected)
         self._recent.extend(False for _ in found)
-        out = [self._estimate_passage(p.t_a, p.t_d, p.shaft_hz, p.peak_a, p.peak_d)
-               for p in found]
+        out = []
+        if found:
+            # one speed per frame: the passages' widths in one table lookup
+            widths, flags = self._model(float(shaft_hz)).widths_of(p.tti_ad for p in found)
+            out = [PassageEstimate(p.t_a, p.t_d, w, f, p.shaft_hz, p.peak_a, p.peak_d)
+                   for p, w, f in zip(found, widths, flags)]
         self._window.extend(out)
         if self.window_seconds > 0 and self._window:
             newest = self._window[-1].t_d
