@@ -20,7 +20,7 @@ feeds it (goal: 500 x real time). Online: the time to process one 1024-sample fr
 median and 99th percentile, as the node feeds it (goal: median at most 2 ms).
 Table 1 bearing, 20 rps, a 2 mm spall, 51200 Hz; one core.
 
-Run: .venv/bin/python benchmarks/bench_estimator.py [--seconds S]
+Run: .venv/bin/python benchmarks/bench_estimator.py [--seconds S] [--repeat N]
 """
 
 import argparse
@@ -35,17 +35,20 @@ from spall_estimator.simulation.simulator import BearingSimulator
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
     parser.add_argument('--seconds', type=float, default=20.0)
+    parser.add_argument('--repeat', type=int, default=5, help='offline runs to take the median of')
     args = parser.parse_args()
     cfg = load_config()
     fs = 51200.0
     x = BearingSimulator(cfg.bearing, 2e-3, 20.0, cfg.radial_load).read(int(args.seconds * fs))
     # warm the timing-model cache, as a running node has
     SpallEstimator(cfg.bearing, fs, cfg.radial_load).process(x[:8192], 0.0, 20.0)
-    est = SpallEstimator(cfg.bearing, fs, cfg.radial_load)
-    start = time.process_time()
-    for k in range(0, len(x), 32768):
-        est.process(x[k:k + 32768], k / fs, 20.0)
-    offline = time.process_time() - start
+    runs = []
+    for _ in range(args.repeat):
+        est = SpallEstimator(cfg.bearing, fs, cfg.radial_load)
+        start = time.process_time()
+        for k in range(0, len(x), 32768):
+            est.process(x[k:k + 32768], k / fs, 20.0)
+        runs.append(time.process_time() - start)
     e = est.estimate()
     est = SpallEstimator(cfg.bearing, fs, cfg.radial_load)
     times = []
@@ -55,7 +58,9 @@ def main() -> None:
         times.append(time.perf_counter() - t0)
     times = np.array(times) * 1e3
     print(f'{args.seconds:g} s of 51200 Hz, {e.n_passes} passages, width {e.width * 1e3:.4f} mm')
-    print(f'offline: {args.seconds / offline:8.1f} x real time')
+    factors = args.seconds / np.array(runs)
+    print(f'offline: {np.median(factors):8.1f} x real time (median of {args.repeat} runs; '
+          f'best {factors.max():.1f}, worst {factors.min():.1f})')
     print(f'online:  median {np.median(times):.3f} ms, 99th percentile '
           f'{np.percentile(times, 99):.3f} ms, max {times.max():.3f} ms per 1024-sample frame '
           f'(a frame lasts {1024 / fs * 1e3:.1f} ms)')

@@ -204,6 +204,11 @@ ESTIMATOR_PARAMS: tuple[ParamSpec, ...] = (
               '[m]; below health.error_width.', minimum=0.0, maximum=0.1),
     ParamSpec('health.error_width', float, 'Spall width from which the estimate is an '
               'ERROR [m]; above health.warn_width.', minimum=0.0, maximum=0.1),
+    ParamSpec('detector.impact_sharpness', float, 'Least sharpness of an impact [1]: the '
+              'ratio of its spike through a narrow (1.5 samples) and a wide (2.45 samples) '
+              'filter. 0.7 suits a sensor flat to 10 kHz or more; lower it to 0.55 for a '
+              'sensor resonating at 6-8 kHz (a magnet mount), at the cost of recognising '
+              'fewer spalls at the lower bound.', minimum=0.0, maximum=1.0, read_only=True),
     ParamSpec('hardware_id', str, 'Identifier of the monitored bearing.', read_only=True),
     ParamSpec('qos.reliability', str, "Reliability of the accel subscription: 'reliable' "
               "or 'best_effort'.", choices=('reliable', 'best_effort'), read_only=True),
@@ -215,5 +220,6 @@ SIMULATOR_DEFAULTS = {'sample_rate': 51200.0, 'frame_size': 1024, 'spall.width':
 ESTIMATOR_DEFAULTS = {'sample_rate': 51200.0, 'speed.source': 'joint_states',
                       'speed.joint_name': 'shaft', 'method': 'polar-exact',
                       'window.passes': 100, 'health.warn_width': 0.001,
-                      'health.error_width': 0.003, 'hardware_id': 'bearing',
+                      'health.error_width': 0.003, 'detector.impact_sharpness': 0.7,
+                      'hardware_id': 'bearing',
                       'qos.reliability': 'reliable'}

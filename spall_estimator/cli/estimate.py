@@ -29,7 +29,8 @@ import math
 import numpy as np
 
 from spall_estimator.cli.common import add_config_argument, operating_point
-from spall_estimator.errors import BagError
+from spall_estimator.detection.detector import DetectorSettings
+from spall_estimator.errors import BagError, ConfigError
 from spall_estimator.estimation.estimator import DEFAULT_METHOD, ESTIMATOR_METHODS
 from spall_estimator.estimation.estimator import SpallEstimator
 from spall_estimator.transport import bags
@@ -52,6 +53,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help=f'width method (default {DEFAULT_METHOD})')
     parser.add_argument('--window', type=int, default=0, metavar='N',
                         help='passages in the window (default: all of the bag)')
+    default = DetectorSettings.impact_sharpness
+    parser.add_argument('--impact-sharpness', type=float, default=default, metavar='R',
+                        help=f'least sharpness of an impact, 0-1 (default {default:g}; '
+                        '0.55 for a sensor resonating at 6-8 kHz)')
     parser.add_argument('--json', action='store_true', help='print one JSON object')
 
 
@@ -98,6 +103,9 @@ def run(args: argparse.Namespace) -> int:
     :param args: parsed arguments.
     :returns: the exit code.
     """
+    sharpness = args.impact_sharpness
+    if not 0.0 <= sharpness <= 1.0:
+        raise ConfigError(f'--impact-sharpness must lie in [0, 1], got {sharpness:g}')
     config, default_hz, load = operating_point(args)
     reader = bags.BagReader(args.bag, topic=args.topic)
     fixed_speed = args.shaft_hz
@@ -120,7 +128,8 @@ def run(args: argparse.Namespace) -> int:
             rate = item.sample_rate
             window = args.window if args.window > 0 else 10 ** 7
             est = SpallEstimator(config.bearing, rate, load, method=args.method,
-                                 window_passes=window)
+                                 window_passes=window,
+                                 settings=DetectorSettings(impact_sharpness=sharpness))
             feeder = _Feeder(est)
         if item.sample_rate != rate:
             bad += 1

@@ -121,16 +121,18 @@ class DetectorSettings:
         median depth [1], so ringing after an impact is not taken for one.
     :param noise_block: samples per block of the noise estimate [1].
     :param smooth_samples: std of the Gaussian smoothing used to find A [samples].
-    :param impact_smooth: std of the Gaussian whose smoothed copy is subtracted to
-        isolate the impacts' sharp spikes from broad pulses (de-stress, re-loading)
-        [samples].
+    :param impact_smooth: std of the smoothing (near-Gaussian: three running means) whose
+        smoothed copy is subtracted to isolate the impacts' sharp spikes from broad
+        pulses (de-stress, re-loading) [samples].
     :param destress_clear_sigma: a de-stress this many noise standard deviations high
         marks a spall even where its impact cannot be resolved [1].
     :param sharp_smooth: std of the narrower Gaussian of the sharpness test [samples].
     :param impact_sharpness: least ratio of the spike depth at ``sharp_smooth`` to that at
         ``impact_smooth`` [1]. An impact lasts less than a sample, so its spike is the
-        sensor's impulse response, for which the ratio is about 0.64 at the defaults;
-        the curvature of a broad pulse gives 0.2-0.5.
+        sensor's impulse response: the ratio is 0.8-1.0 for a sensor flat to 10 kHz or
+        more, 0.72 with a resonance at 8 kHz and 0.60 at 6 kHz (lower the threshold to
+        0.55 for such a sensor), while the corner of a broad pulse (the re-loading of a
+        ball that did not fly) gives 0.4-0.67.
     """
 
     highpass_hz: float = 400.0
@@ -219,11 +221,12 @@ class EventDetector:
         self._smooth = np.exp(-0.5 * (k / s.smooth_samples) ** 2)
         self._smooth /= self._smooth.sum()
         self._smooth_r = radius
-        # spike filter: identity minus a Gaussian low-pass (symmetric: no timing shift)
-        radius = int(math.ceil(4 * max(s.impact_smooth, s.sharp_smooth)))
-        self._spike = _spike_kernel(s.impact_smooth, radius)
-        self._spike_r = radius
-        self._sharp = _spike_kernel(s.sharp_smooth, radius)
+        # spike filter: identity minus a near-Gaussian low-pass (symmetric: no timing
+        # shift), three running means of L samples (a quadratic B-spline of std
+        # sqrt((L^2 - 1) / 4), the nearest to impact_smooth): three additions a sample
+        self._spike_len = max(int(round(math.sqrt(4.0 * s.impact_smooth ** 2 + 1.0))) | 1, 3)
+        self._spike_r = 3 * (self._spike_len - 1) // 2
+        self._sharp = _spike_kernel(s.sharp_smooth, int(math.ceil(4 * s.sharp_smooth)))
         self.reset()
 
     def reset(self) -> None:
@@ -298,9 +301,9 @@ class EventDetector:
         # the spike filter, once per sample, where its whole support has arrived
         r = self._spike_r
         have, want = len(self._z), len(self._y) - r
-        if want > have:
-            first_z = max(have, r)
-            new = np.convolve(self._y[first_z - r:want + r], self._spike, mode='valid')
+        first_z = max(have, r)
+        if want > first_z:
+            new = kernels.highpass(self._y[first_z - r:want + r], self._spike_len)
             self._z = np.concatenate([self._z, np.zeros(first_z - have), new])
         keep = n - 1
         self._raw0 += len(self._raw) - keep
@@ -355,6 +358,9 @@ class EventDetector:
         if end <= start:
             self._trim()
             return found, rejected
+        # blocks that ended before the one in force at start are not needed again
+        while len(self._blocks) > 1 and self._blocks[1][0] <= start:
+            self._blocks.popleft()
         z = self._z[start - 1 - y0:end + 1 - y0]  # start-1 .. end
         mid = z[1:-1]
         ends = [b[0] for b in self._blocks]

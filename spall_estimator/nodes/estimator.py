@@ -37,6 +37,7 @@ from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from spall_estimator.config import bearing_from_parameters
+from spall_estimator.detection.detector import DetectorSettings
 from spall_estimator.errors import FrameError
 from spall_estimator.estimation.estimator import SpallEstimator
 from spall_estimator.nodes.common import check_update, declare_bearing_node, decode_message
@@ -61,8 +62,10 @@ class SpallEstimatorNode(Node):
             raise ValueError('health.warn_width must be below health.error_width, got '
                              f"{c['health.warn_width']} and {c['health.error_width']}")
         self.bearing = bearing_from_parameters(c)
-        self.core = SpallEstimator(self.bearing, c['sample_rate'], c['radial_load'],
-                                   method=c['method'], window_passes=c['window.passes'])
+        self.core = SpallEstimator(
+            self.bearing, c['sample_rate'], c['radial_load'], method=c['method'],
+            window_passes=c['window.passes'],
+            settings=DetectorSettings(impact_sharpness=c['detector.impact_sharpness']))
         self.add_on_set_parameters_callback(self._on_set)
         rel = (ReliabilityPolicy.RELIABLE if c['qos.reliability'] == 'reliable'
                else ReliabilityPolicy.BEST_EFFORT)
