@@ -316,9 +316,10 @@ class EventDetector:
         end = self._y0 + len(self._z)
         while end >= self._noise_next and self._noise_next - block >= self._y0:
             seg = self._y[self._noise_next - block - self._y0:self._noise_next - self._y0]
-            self._noise = 1.4826 * _mad(seg)
+            # (every second sample is plenty for a robust noise level and halves the cost)
+            self._noise = 1.4826 * _mad(seg[::2])
             zseg = self._z[self._noise_next - block - self._y0:self._noise_next - self._y0]
-            self._noise_z = 1.4826 * _mad(zseg)
+            self._noise_z = 1.4826 * _mad(zseg[::2])
             # the typical impact depth: the median over ball-pass periods of each period's
             # deepest sample (noise-level for a healthy bearing)
             if self._shaft_hz > 0.0:
@@ -363,24 +364,24 @@ class EventDetector:
             self._blocks.popleft()
         z = self._z[start - 1 - y0:end + 1 - y0]  # start-1 .. end
         mid = z[1:-1]
-        ends = [b[0] for b in self._blocks]
-        least = min(max(self.settings.impact_sigma * max(b[2], 1e-12),
-                        self.settings.impact_fraction * b[3]) for b in self._blocks)
-        least = max(least, self.settings.impact_fraction * self._depth_median)
-        cand = np.flatnonzero((mid < -least) & (mid <= z[:-2]) & (mid < z[2:])) + start
-        for i in cand.tolist():
+        blocks = list(self._blocks)
+        ends = np.array([b[0] for b in blocks])
+        sets = self.settings
+        # each block's impact threshold (the noise, the typical depth); the recent impacts'
+        # depth, which changes as passages are found, is checked one candidate at a time
+        floors = np.array([max(sets.impact_sigma * max(b[2], 1e-12),
+                               sets.impact_fraction * b[3]) for b in blocks])
+        cand = np.flatnonzero((mid < -floors.min()) & (mid <= z[:-2]) & (mid < z[2:]))
+        which = np.searchsorted(ends, cand + start, side='right') - 1
+        # the impact strikes the ring downwards: its acceleration falls into D (a sharp
+        # rise, the onset of a de-stress, is no impact)
+        keep = (mid[cand] < -floors[which]) & (y[cand + start - y0] < y[cand + start - 2 - y0])
+        for i, b in zip((cand[keep] + start).tolist(), which[keep].tolist()):
             if i - self._last_d < sep:
                 continue
-            _, noise, noise_z, depth_ref = self._blocks[bisect_right(ends, i) - 1]
-            floor = max(self.settings.impact_sigma * max(noise_z, 1e-12),
-                        self.settings.impact_fraction * depth_ref)
-            floor = max(floor, self.settings.impact_fraction * self._depth_median)
-            if not z[i - start + 1] < -floor:
+            if not z[i - start + 1] < -sets.impact_fraction * self._depth_median:
                 continue
-            if y[i - y0] >= y[i - 2 - y0]:
-                # the impact strikes the ring downwards: its acceleration falls into D. A
-                # sharp rise (the onset of a de-stress) is no impact
-                continue
+            noise = blocks[b][1]
             self._last_d = i
             passage = self._passage(i, t_min, t_max, max(noise, 1e-12))
             if isinstance(passage, Passage):
