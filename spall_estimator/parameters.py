@@ -206,9 +206,10 @@ ESTIMATOR_PARAMS: tuple[ParamSpec, ...] = (
               'ERROR [m]; above health.warn_width.', minimum=0.0, maximum=0.1),
     ParamSpec('detector.impact_sharpness', float, 'Least sharpness of an impact [1]: the '
               'ratio of its spike through a narrow (1.5 samples) and a wide (2.45 samples) '
-              'filter. 0.7 suits a sensor flat to 10 kHz or more; lower it to 0.55 for a '
-              'sensor resonating at 6-8 kHz (a magnet mount), at the cost of recognising '
-              'fewer spalls at the lower bound.', minimum=0.0, maximum=1.0, read_only=True),
+              'filter. 0.7 suits a sensor flat to 10 kHz or more; for one resonating at 6-8 '
+              'kHz (a magnet mount) 0.55 keeps the impacts of spalls near the lower bound, '
+              'at the cost of recognising fewer spalls below it.', minimum=0.0, maximum=1.0,
+              read_only=True),
     ParamSpec('hardware_id', str, 'Identifier of the monitored bearing.', read_only=True),
     ParamSpec('qos.reliability', str, "Reliability of the accel subscription: 'reliable' "
               "or 'best_effort'.", choices=('reliable', 'best_effort'), read_only=True),

@@ -17,8 +17,7 @@
 import numpy as np
 from numpy.testing import assert_allclose
 import pytest
-from spall_estimator.detection.detector import DetectorSettings, EventDetector, NOT_SHARP
-from spall_estimator.detection.detector import UNRESOLVED
+from spall_estimator.detection.detector import EventDetector, NOT_SHARP, UNRESOLVED
 from spall_estimator.estimation.estimator import SpallEstimator
 from spall_estimator.physics.bearing import Bearing
 from spall_estimator.simulation.sensor import Decimator, SensorOptions
@@ -156,21 +155,16 @@ def test_reduced_model_signal_is_detected_too():
     assert_allclose(est.estimate().width, 3e-3, rtol=0.02)
 
 
-@pytest.mark.parametrize('sensor, sharpness', [
-    (SensorOptions(offset=5.0), 0.7),
-    (SensorOptions(noise_std=1.0, offset=-2.0, resonance_hz=12000.0, resonance_damping=0.1),
-     0.7),
-    # a sensor ringing at 6-8 kHz makes every impact less sharp (its ratio 0.60-0.72): the
-    # sharpness threshold is lowered for it, as the parameter's description says
-    (SensorOptions(resonance_hz=8000.0, resonance_damping=0.05), 0.55),
-    (SensorOptions(noise_std=0.5, resonance_hz=6000.0, resonance_damping=0.05), 0.55)])
-def test_sensor_options(sensor, sharpness):
+@pytest.mark.parametrize('sensor', [
+    SensorOptions(offset=5.0),
+    SensorOptions(noise_std=1.0, offset=-2.0, resonance_hz=12000.0, resonance_damping=0.1),
+    # a sensor ringing at 6-8 kHz makes every impact less sharp (a ratio of 0.60-0.72, under
+    # the threshold): these impacts come too long after A to be the corner of a re-loading
+    SensorOptions(resonance_hz=8000.0, resonance_damping=0.05),
+    SensorOptions(noise_std=0.5, resonance_hz=6000.0, resonance_damping=0.05)])
+def test_sensor_options(sensor):
     x = BearingSimulator(B, 2e-3, 20.0, F, sensor=sensor, seed=3).read(int(1.0 * FS))
-    est = SpallEstimator(B, FS, F, window_passes=100000,
-                         settings=DetectorSettings(impact_sharpness=sharpness))
-    passes = []
-    for k in range(0, len(x), 1024):
-        passes += est.process(x[k:k + 1024], k / FS, 20.0)
+    est, passes = detect(x)
     # about 66 passages in the second after the warm-up
     assert len(passes) >= 60
     assert_allclose(est.estimate().width, 2e-3, rtol=0.05)

@@ -41,7 +41,6 @@ frames; all decisions are on absolute sample indices).
 
 from __future__ import annotations
 
-from bisect import bisect_right
 from collections import deque
 from dataclasses import dataclass
 import math
@@ -130,9 +129,8 @@ class DetectorSettings:
     :param impact_sharpness: least ratio of the spike depth at ``sharp_smooth`` to that at
         ``impact_smooth`` [1]. An impact lasts less than a sample, so its spike is the
         sensor's impulse response: the ratio is 0.8-1.0 for a sensor flat to 10 kHz or
-        more, 0.72 with a resonance at 8 kHz and 0.60 at 6 kHz (lower the threshold to
-        0.55 for such a sensor), while the corner of a broad pulse (the re-loading of a
-        ball that did not fly) gives 0.4-0.67.
+        more, 0.72 with a resonance at 8 kHz and 0.60 at 6 kHz, while the corner of a
+        broad pulse (the re-loading of a ball that did not fly) gives 0.4-0.67.
     """
 
     highpass_hz: float = 400.0
@@ -196,18 +194,24 @@ class EventDetector:
         A-to-D times ``(min, max)`` [s].
     :param ball_pass_hz: function of the shaft speed [Hz] returning the ball-pass
         frequency of the outer race [Hz].
+    :param corner_tti: function of the shaft speed [Hz] returning the longest A-to-D time
+        [s] at which a spike that is not sharp is taken for the corner of a re-loading
+        (a ball that did not fly) rather than for an impact through a resonant sensor;
+        None: at any time.
     :param settings: tuning.
     """
 
     def __init__(self, sample_rate: float, tti_window: Callable[[float], tuple[float, float]],
                  ball_pass_hz: Callable[[float], float],
-                 settings: DetectorSettings | None = None) -> None:
+                 settings: DetectorSettings | None = None,
+                 corner_tti: Callable[[float], float] | None = None) -> None:
         if not (sample_rate > 0.0 and math.isfinite(sample_rate)):
             raise ValueError(f'sample rate must be a positive number of Hz, got {sample_rate!r}')
         self.fs = float(sample_rate)
         self.settings = settings or DetectorSettings()
         self.tti_window = tti_window
         self.ball_pass_hz = ball_pass_hz
+        self.corner_tti = corner_tti
         s = self.settings
         # the baseline: three cascaded moving averages (a quadratic B-spline, linear phase,
         # sidelobes below -40 dB) whose gain is one half at highpass_hz; the high-pass is
@@ -413,13 +417,16 @@ class EventDetector:
             return Rejection(t_d, NO_DESTRESS)
         # a passage is unresolvable (rather than unclear) only after a clear de-stress
         clear = top >= self.settings.destress_clear_sigma * noise
-        if not sharp:
+        t_a = self._t_origin + (y0 + pa) / fs
+        if not sharp and (self.corner_tti is None
+                          or t_d - t_a <= self.corner_tti(self._shaft_hz)):
+            # the corner of the re-loading, close enough after A to be one; later, a spike
+            # this broad is the impact seen through a resonant sensor
             return Rejection(t_d, NOT_SHARP if clear else NO_IMPACT)
         if where == 2:
             return Rejection(t_d, MERGED if clear else NO_IMPACT)
         if where == 1:
             return Rejection(t_d, 'the de-stress maximum lies on the edge of the window')
-        t_a = self._t_origin + (y0 + pa) / fs
         if not t_a < t_d:
             return Rejection(t_d, 'A does not precede D')
         return Passage(t_a=t_a, t_d=t_d, peak_a=va, peak_d=vd, noise=noise,

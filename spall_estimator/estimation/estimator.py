@@ -61,6 +61,12 @@ FLAG_LOAD_RANGE = 'load_out_of_range'
 FLAG_FEW = 'few_passes'
 
 SPEED_RANGE_HZ = (0.5, 500.0)
+#: a spike that is not sharp is the corner of a re-loading (no flight) only while, read as
+#: an impact, it would put the width within this factor of the lower bound [1]; the
+#: corners of the general model's non-flying or barely flying balls read 1.1-1.6 times
+#: the bound, while a sensor resonating at 6 kHz or below turns the impacts of wider
+#: spalls into spikes as broad
+CORNER_WIDTH_FACTOR = 1.7
 
 
 def _segments(bearing: Bearing, shaft_hz: float, load: float, width: float
@@ -299,7 +305,8 @@ class SpallEstimator:
         self._speed_hz = math.nan
         self._models: dict[tuple[float, float, str], TimingModel] = {}
         self._detector = EventDetector(self.sample_rate, self._tti_window,
-                                       bearing.ball_pass_frequency_outer, settings)
+                                       bearing.ball_pass_frequency_outer, settings,
+                                       corner_tti=self._corner_tti)
         self._check_load(radial_load)
 
     # ------------------------------------------------------------ operating point
@@ -354,6 +361,11 @@ class SpallEstimator:
         lo, hi = self._model(shaft_hz).window
         # the detector searches a little wider than the physics allows, to see what is out
         return max(0.0, 0.5 * lo), 1.2 * hi + 100e-6
+
+    def _corner_tti(self, shaft_hz: float) -> float:
+        model = self._model(shaft_hz)
+        return float(np.interp(CORNER_WIDTH_FACTOR * model.lower_bound, model.widths,
+                               model.tti_ad))
 
     def _estimate_passage(self, t_a: float, t_d: float, shaft_hz: float,
                           peak_a: float = math.nan, peak_d: float = math.nan
