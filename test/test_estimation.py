@@ -168,3 +168,8 @@ def test_estimate_command_errors(tmp_path):
                             timeout=120)
     assert result.returncode == 2 and 'no bag at' in result.stderr
     assert len(result.stderr.strip().splitlines()) == 1
+    result = subprocess.run([str(executable('spall-estimator')), 'estimate', '--bag',
+                             str(tmp_path / 'none'), '--impact-sharpness', '1.5'],
+                            capture_output=True, text=True, timeout=120)
+    assert result.returncode == 2 and '--impact-sharpness must lie in [0, 1]' in result.stderr
+    assert len(result.stderr.strip().splitlines()) == 1

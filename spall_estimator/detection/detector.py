@@ -25,14 +25,18 @@ extreme); see Fig. 12 of the paper. The detector
    whose delay is compensated;
 2. measures the noise robustly (median absolute deviation) on fixed blocks of
    the stream;
-3. takes as D the first strong negative extreme of each passage (later bounces
-   within half a ball-pass period belong to the same passage);
+3. takes as D the first strong negative spike of each passage (the signal minus
+   its smoothed copy) that the acceleration falls into (later bounces within half
+   a ball-pass period belong to the same passage);
 4. looks for A only inside the physically possible window before D, from the
    widest time-to-impact the spall floor allows (Eq. 45-46) to the narrowest
    spall that disconnects (Eq. 14), as the largest maximum of a lightly
    smoothed copy;
 5. times both to a fraction of a sample by band-limited (windowed-sinc)
-   interpolation, and rejects a passage without clear events.
+   interpolation, and rejects a passage without clear events; a spike that is
+   not sharp (an impact lasts less than a sample) and follows A closely is the
+   corner of a ball's re-loading, not an impact: the passage is unresolvable,
+   its spall at the lower bound (:data:`UNRESOLVED`).
 
 It depends on the physics of Fig. 12 only, not on a particular simulator, and
 gives the same events whatever the frame sizes (state is carried between
