@@ -24,7 +24,7 @@ For every run the same frames go through the estimator with each method; the
 table gives the mean absolute width error per method, and the worst case.
 
 Run: .venv/bin/python benchmarks/eval_accuracy.py [--seconds S] [--workers N] [--csv FILE]
-     [--cache DIR]
+     [--cache DIR] [--sample-rate HZ]
 """
 
 import argparse
@@ -44,16 +44,18 @@ SPEEDS = (10.0, 20.0, 40.0)
 METHODS = ('polar-exact', 'polar', 'cartesian', 'reference', 'arc')
 
 
-def simulate(width, mass, hz, seconds, cache):
+def simulate(width, mass, hz, seconds, cache, fs=51200.0):
     """Clean signal of one run [m/s^2] and its sample rate [Hz], from the cache if there."""
     path = None
     if cache:
         os.makedirs(cache, exist_ok=True)
-        path = os.path.join(cache, f'{width * 1e6:.0f}um_{mass:g}kg_{hz:g}hz_{seconds:g}s.npy')
+        rate = '' if fs == 51200.0 else f'_{fs:g}sps'
+        path = os.path.join(cache, f'{width * 1e6:.0f}um_{mass:g}kg_{hz:g}hz_{seconds:g}s'
+                            f'{rate}.npy')
         if os.path.exists(path):
-            return np.load(path), 51200.0
+            return np.load(path), fs
     bearing = Bearing(inner_mass=mass)
-    sim = BearingSimulator(bearing, width, hz, mass * bearing.gravity)
+    sim = BearingSimulator(bearing, width, hz, mass * bearing.gravity, sample_rate=fs)
     clean = sim.read(int(seconds * sim.sample_rate))
     if path:
         np.save(path, clean)
@@ -61,10 +63,10 @@ def simulate(width, mass, hz, seconds, cache):
 
 
 def run_case(case):
-    width, mass, hz, seconds, cache = case
+    width, mass, hz, seconds, cache, rate = case
     bearing = Bearing(inner_mass=mass)
     load = mass * bearing.gravity
-    clean, fs = simulate(width, mass, hz, seconds, cache)
+    clean, fs = simulate(width, mass, hz, seconds, cache, rate)
     n = clean.size
     # the impact peak: the acceleration extreme at D (the clean run's passages, median)
     # a run whose balls do not fly has no impact: its deepest trough stands in for it
@@ -110,10 +112,12 @@ def main() -> None:
     parser.add_argument('--seconds', type=float, default=2.0)
     parser.add_argument('--workers', type=int, default=2)
     parser.add_argument('--csv', default=None, help='write every run to this CSV file')
+    parser.add_argument('--sample-rate', type=float, default=51200.0,
+                        help='sample rate of the simulated sensor [Hz] (default 51200)')
     parser.add_argument('--cache', default=None,
                         help='keep the simulated signals in this folder and reuse them')
     args = parser.parse_args()
-    cases = [(w, m, s, args.seconds, args.cache)
+    cases = [(w, m, s, args.seconds, args.cache, args.sample_rate)
              for w, m, s in itertools.product(WIDTHS, MASSES, SPEEDS)]
     with ProcessPoolExecutor(max_workers=args.workers) as pool:
         rows = [r for batch in pool.map(run_case, cases) for r in batch]
@@ -122,8 +126,9 @@ def main() -> None:
             writer = csv.DictWriter(f, fieldnames=list(rows[0]))
             writer.writeheader()
             writer.writerows(rows)
-    print(f'{len(cases)} runs of {args.seconds:g} s: widths {WIDTHS[0] * 1e3:g}-'
-          f'{WIDTHS[-1] * 1e3:g} mm, inner rings {MASSES} kg, speeds {SPEEDS} rps')
+    print(f'{len(cases)} runs of {args.seconds:g} s at {args.sample_rate:g} Hz: widths '
+          f'{WIDTHS[0] * 1e3:g}-{WIDTHS[-1] * 1e3:g} mm, inner rings {MASSES} kg, speeds '
+          f'{SPEEDS} rps')
     print('a run flagged below_lower_bound reports "at most the bound": its error is 0 when the '
           "true width is at most the bound, else the bound's; a run without an estimate "
           'counts as 100%. Last column: the bound taken as the width')

@@ -28,6 +28,7 @@ import rclpy
 from rclpy.exceptions import NameValidationException, ParameterException
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
 from spall_estimator.errors import SpallEstimatorError
 from spall_estimator.parameters import ParamSpec
 from spall_estimator.transport import frames as ff
@@ -148,34 +149,47 @@ def spin_node(factory: Callable[[], Node], args: Sequence[str] | None = None,
     :param name: the node's name, for messages before it exists.
     :returns: the exit code.
     """
-    rclpy.init(args=args)
-    signal.signal(signal.SIGTERM, lambda *_: rclpy.try_shutdown())
+    # SIGINT and SIGTERM only raise a flag, and the loop below ends at its next turn (at
+    # most 0.1 s): rclpy's own SIGINT handler raises KeyboardInterrupt wherever the
+    # interpreter is, which under load left the node's handle marked in use, so that
+    # destroy_node() waited for ever (6 of 12 Ctrl-C's with both cores busy), and a
+    # Python handler calling rclpy can deadlock on the context's lock if the signal
+    # lands inside rclpy.ok()
+    stop: list[int] = []
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda signum, _frame: stop.append(signum))
     node = None
     try:
         node = factory()
-        while rclpy.ok():
+        while rclpy.ok() and not stop:
             rclpy.spin_once(node, timeout_sec=0.1)
             if until is not None and until(node):
                 break
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except (ValueError, RuntimeError, ParameterException, NameValidationException,
-            SpallEstimatorError) as err:
-        if node is not None and not rclpy.ok():
-            # raised while shutting down (a callback racing the signal): a clean stop
-            node.destroy_node()
-            rclpy.try_shutdown()
+    except Exception as err:  # noqa: B902 - sorted below: a stop, a refusal, or a bug
+        if stop or not rclpy.ok():
+            # raised while stopping (the signal came while the node was being built, or
+            # rclpy's executor met the context already shut down): a clean stop
+            _teardown(node)
             return 0
+        if not isinstance(err, (ValueError, RuntimeError, ParameterException,
+                                NameValidationException, SpallEstimatorError)):
+            raise
         who = node.get_name() if node is not None else name
         print(f'{who}: error: {err}', file=sys.stderr)
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+        _teardown(node)
         return 2
+    _teardown(node)
+    return 0
+
+
+def _teardown(node: Node | None) -> None:
+    """Destroy the node (if it was built) and shut rclpy down, the Jazzy way."""
     if node is not None:
         node.destroy_node()
     rclpy.try_shutdown()
-    return 0
 
 
 def declare_bearing_node(node: Node, own: Sequence[ParamSpec], defaults: dict[str, Any]

@@ -41,6 +41,9 @@ from spall_estimator.physics.reduced_model import passage, ReducedPassage
 from spall_estimator.simulation.sensor import Decimator, Resonance, SensorOptions
 
 MODELS: tuple[str, ...] = ('general', 'reduced')
+#: the longest coarse step of the general model [s]: one step a cell at 51200 Hz x 4 cells,
+#: where the model was shown converged (halving it moves A-D by 0.001%)
+MAX_CELL_STEP = 1.0 / 204800.0
 
 
 @dataclass(frozen=True)
@@ -172,9 +175,13 @@ class BearingSimulator:
         self.radial_load = float(radial_load)
         self.width = float(width)
         if model == 'general':
+            # the steps never exceed those validated at 51200 Hz x 4 cells (issue 3): a lower
+            # output rate takes more steps per cell (at 25600 Hz the heavy rings' contacts
+            # are unstable with one step a cell)
+            more = max(1, math.ceil(cell_dt / MAX_CELL_STEP - 1e-9))
             self._model: GeneralModel | _ReducedStream = GeneralModel(
-                bearing, shaft_hz, radial_load, width, cell_dt=cell_dt, n_sub=n_sub,
-                n_coarse=n_coarse)
+                bearing, shaft_hz, radial_load, width, cell_dt=cell_dt, n_sub=n_sub * more,
+                n_coarse=n_coarse * more)
         else:
             alpha = math.asin(min(width / (2.0 * bearing.outer_raceway_radius), 1.0))
             first = (math.pi / bearing.n_balls - alpha) / bearing.cage_speed(shaft_hz)
