@@ -260,3 +260,20 @@ def test_memory_stays_bounded():
     for _ in red.frames(51200, 3):
         pass
     assert len(red._model._passages) <= 8
+
+
+def test_any_output_rate_keeps_the_validated_steps():
+    """At 25600 Hz the 110 kg ring's contacts once went unstable (NaN) at one step a cell."""
+    bearing = Bearing(inner_mass=110.0)
+    load = 110.0 * bearing.gravity
+    events = {}
+    for fs in (25600.0, 51200.0):
+        sim = BearingSimulator(bearing, 1.5e-3, 20.0, load, sample_rate=fs)
+        x = sim.read(int(0.1 * fs))
+        assert np.all(np.isfinite(x)) and np.abs(x).max() < 1e3
+        events[fs] = [(e.kind, e.ball, e.time) for e in sim.drain_events()
+                      if e.kind in ('disconnect', 'impact')]
+    # the same steps give the same physics: the events agree to a fraction of a step
+    assert [e[:2] for e in events[25600.0]] == [e[:2] for e in events[51200.0]]
+    assert_allclose([e[2] for e in events[25600.0]], [e[2] for e in events[51200.0]],
+                    rtol=0, atol=2e-6)
