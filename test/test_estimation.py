@@ -173,3 +173,8 @@ def test_estimate_command_errors(tmp_path):
                             capture_output=True, text=True, timeout=120)
     assert result.returncode == 2 and '--impact-sharpness must lie in [0, 1]' in result.stderr
     assert len(result.stderr.strip().splitlines()) == 1
+
+
+def test_an_unvalidated_sample_rate_is_flagged():
+    assert 'low_sample_rate' in SpallEstimator(B, 25600.0, F).estimate().flags
+    assert 'low_sample_rate' not in SpallEstimator(B, 51200.0, F).estimate().flags

@@ -59,6 +59,12 @@ FLAG_SPEED_MISSING = 'speed_missing'
 FLAG_SPEED_RANGE = 'speed_out_of_range'
 FLAG_LOAD_RANGE = 'load_out_of_range'
 FLAG_FEW = 'few_passes'
+FLAG_RATE_LOW = 'low_sample_rate'
+
+#: the detector is validated at 51200 and 102400 Hz (mean width errors 1-2%); at 25600 Hz a
+#: sample (39 us) is as long as the flights near the lower bound and the errors reach
+#: 13-18% (BENCHMARKS.md): below this rate every estimate carries FLAG_RATE_LOW [Hz]
+MIN_VALIDATED_RATE = 40000.0
 
 SPEED_RANGE_HZ = (0.5, 500.0)
 #: a spike that is not sharp is the corner of a re-loading (no flight) only while, read as
@@ -302,6 +308,8 @@ class SpallEstimator:
         self.n_rejected = 0
         self.rejections: deque[Rejection] = deque(maxlen=100)
         self._flags: set[str] = set()
+        if self.sample_rate < MIN_VALIDATED_RATE:
+            self._flags.add(FLAG_RATE_LOW)
         self._speed_hz = math.nan
         self._models: dict[tuple[float, float, str], TimingModel] = {}
         self._detector = EventDetector(self.sample_rate, self._tti_window,

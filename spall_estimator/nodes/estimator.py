@@ -39,7 +39,7 @@ from sensor_msgs.msg import JointState
 from spall_estimator.config import bearing_from_parameters
 from spall_estimator.detection.detector import DetectorSettings
 from spall_estimator.errors import FrameError
-from spall_estimator.estimation.estimator import SpallEstimator
+from spall_estimator.estimation.estimator import FLAG_BELOW_BOUND, SpallEstimator
 from spall_estimator.nodes.common import check_update, declare_bearing_node, decode_message
 from spall_estimator.nodes.common import spin_node
 from spall_estimator.parameters import ESTIMATOR_DEFAULTS, ESTIMATOR_PARAMS, OPERATING_PARAMS
@@ -261,6 +261,11 @@ class SpallEstimatorNode(Node):
                 else OK
             st.message = 'no spall passages detected' if st.level == OK else \
                 'cannot estimate: ' + ', '.join(f for f in flags if f != 'few_passes')
+        elif FLAG_BELOW_BOUND in flags:
+            # an upper limit: the balls do not fly (or too briefly to time)
+            st.level = ERROR if e.width >= self.cfg['health.error_width'] else \
+                WARN if e.width >= self.cfg['health.warn_width'] else OK
+            st.message = f'spall at most {e.width * 1e3:.2f} mm (at the lower bound)'
         elif e.width >= self.cfg['health.error_width']:
             st.level, st.message = ERROR, f'spall {e.width * 1e3:.2f} mm'
         elif e.width >= self.cfg['health.warn_width']:
