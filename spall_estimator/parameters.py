@@ -200,6 +200,9 @@ ESTIMATOR_PARAMS: tuple[ParamSpec, ...] = (
                        'arc')),
     ParamSpec('window.passes', int, 'Passages in the sliding window [1].', minimum=1,
               maximum=100_000, read_only=True),
+    ParamSpec('window.seconds', float, 'Also drop passages older than this, counted back '
+              'from the newest [s]; 0 for no time limit.', minimum=0.0, maximum=86400.0,
+              read_only=True),
     ParamSpec('health.warn_width', float, 'Spall width from which the estimate is a WARN '
               '[m]; below health.error_width.', minimum=0.0, maximum=0.1),
     ParamSpec('health.error_width', float, 'Spall width from which the estimate is an '
@@ -220,7 +223,8 @@ SIMULATOR_DEFAULTS = {'sample_rate': 51200.0, 'frame_size': 1024, 'spall.width':
                       'hardware_id': 'simulated_bearing'}
 ESTIMATOR_DEFAULTS = {'sample_rate': 51200.0, 'speed.source': 'joint_states',
                       'speed.joint_name': 'shaft', 'method': 'polar-exact',
-                      'window.passes': 100, 'health.warn_width': 0.001,
+                      'window.passes': 100, 'window.seconds': 0.0,
+                      'health.warn_width': 0.001,
                       'health.error_width': 0.003, 'detector.impact_sharpness': 0.7,
                       'hardware_id': 'bearing',
                       'qos.reliability': 'reliable'}

@@ -178,3 +178,16 @@ def test_estimate_command_errors(tmp_path):
 def test_an_unvalidated_sample_rate_is_flagged():
     assert 'low_sample_rate' in SpallEstimator(B, 25600.0, F).estimate().flags
     assert 'low_sample_rate' not in SpallEstimator(B, 51200.0, F).estimate().flags
+
+
+def test_window_in_seconds_keeps_the_latest_passages():
+    x = BearingSimulator(B, 2e-3, 20.0, F).read(int(1.0 * FS))
+    est = SpallEstimator(B, FS, F, window_passes=100000, window_seconds=0.25)
+    for k in range(0, len(x), 1024):
+        est.process(x[k:k + 1024], k / FS, 20.0)
+    t = [p.t_d for p in est.passes]
+    # 0.25 s hold about 18 passages at the ball-pass frequency of 71.5 Hz
+    assert t[-1] - t[0] <= 0.25 and len(t) == pytest.approx(0.25 * 71.5, abs=2)
+    assert_allclose(est.estimate().width, 2e-3, rtol=0.01)
+    with pytest.raises(ValueError, match='window_seconds'):
+        SpallEstimator(B, FS, F, window_seconds=-1.0)

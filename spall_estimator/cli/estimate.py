@@ -53,6 +53,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help=f'width method (default {DEFAULT_METHOD})')
     parser.add_argument('--window', type=int, default=0, metavar='N',
                         help='passages in the window (default: all of the bag)')
+    parser.add_argument('--window-seconds', type=float, default=0.0, metavar='S',
+                        help='also drop passages older than S seconds before the newest '
+                        '(default 0: no time limit)')
     default = DetectorSettings.impact_sharpness
     parser.add_argument('--impact-sharpness', type=float, default=default, metavar='R',
                         help=f'least sharpness of an impact, 0-1 (default {default:g}; '
@@ -106,6 +109,8 @@ def run(args: argparse.Namespace) -> int:
     sharpness = args.impact_sharpness
     if not 0.0 <= sharpness <= 1.0:
         raise ConfigError(f'--impact-sharpness must lie in [0, 1], got {sharpness:g}')
+    if not (args.window_seconds >= 0.0 and math.isfinite(args.window_seconds)):
+        raise ConfigError(f'--window-seconds must be 0 or more, got {args.window_seconds:g}')
     config, default_hz, load = operating_point(args)
     reader = bags.BagReader(args.bag, topic=args.topic)
     fixed_speed = args.shaft_hz
@@ -128,7 +133,7 @@ def run(args: argparse.Namespace) -> int:
             rate = item.sample_rate
             window = args.window if args.window > 0 else 10 ** 7
             est = SpallEstimator(config.bearing, rate, load, method=args.method,
-                                 window_passes=window,
+                                 window_passes=window, window_seconds=args.window_seconds,
                                  settings=DetectorSettings(impact_sharpness=sharpness))
             feeder = _Feeder(est)
         if item.sample_rate != rate:

@@ -286,7 +286,8 @@ class SpallEstimator:
     :param radial_load: radial load [N].
     :param method: one of :data:`ESTIMATOR_METHODS`.
     :param window_passes: passages in the sliding window.
-    :param window_seconds: also drop passages older than this [s]; 0 for no limit.
+    :param window_seconds: also drop passages more than this older than the newest [s]; 0
+        for no limit.
     :param settings: detector tuning.
     """
 
@@ -298,13 +299,17 @@ class SpallEstimator:
             raise ValueError(f'unknown method {method!r}: use one of {known}')
         if window_passes < 1:
             raise ValueError(f'window_passes must be at least 1, got {window_passes!r}')
+        if not (window_seconds >= 0.0 and math.isfinite(window_seconds)):
+            raise ValueError('window_seconds must be a non-negative number of seconds, got '
+                             f'{window_seconds!r}')
         self.bearing = bearing
         self.method = method
         self.sample_rate = float(sample_rate)
         self.radial_load = float(radial_load)
         self.window_seconds = float(window_seconds)
         self._window: deque[PassageEstimate] = deque(maxlen=int(window_passes))
-        self._recent: deque[bool] = deque(maxlen=int(window_passes))  # merged or not
+        # (time [s], unresolvable or not) of the latest passages, rejected ones included
+        self._recent: deque[tuple[float, bool]] = deque(maxlen=int(window_passes))
         self.n_rejected = 0
         self.rejections: deque[Rejection] = deque(maxlen=100)
         self._flags: set[str] = set()
@@ -423,8 +428,8 @@ class SpallEstimator:
         found, rejected = self._detector.process(samples, t0, float(shaft_hz))
         self.n_rejected += len(rejected)
         self.rejections.extend(rejected)
-        self._recent.extend(r.reason in UNRESOLVED for r in rejected)
-        self._recent.extend(False for _ in found)
+        self._recent.extend(sorted([(r.t, r.reason in UNRESOLVED) for r in rejected]
+                                   + [(p.t_d, False) for p in found]))
         out = []
         if found:
             # one speed per frame: the passages' widths in one table lookup
@@ -432,10 +437,12 @@ class SpallEstimator:
             out = [PassageEstimate(p.t_a, p.t_d, w, f, p.shaft_hz, p.peak_a, p.peak_d)
                    for p, w, f in zip(found, widths, flags)]
         self._window.extend(out)
-        if self.window_seconds > 0 and self._window:
-            newest = self._window[-1].t_d
-            while self._window and newest - self._window[0].t_d > self.window_seconds:
+        if self.window_seconds > 0 and self._recent:
+            oldest = self._recent[-1][0] - self.window_seconds
+            while self._window and self._window[0].t_d < oldest:
                 self._window.popleft()
+            while self._recent and self._recent[0][0] < oldest:
+                self._recent.popleft()
         return out
 
     @property
@@ -453,7 +460,7 @@ class SpallEstimator:
         med, lo, hi = median_interval(widths)
         tti = float(np.median([p.tti_ad for p in self._window])) if widths else math.nan
         flags = set(self._flags)
-        if self._recent and sum(self._recent) > len(self._recent) / 2:
+        if self._recent and sum(u for _, u in self._recent) > len(self._recent) / 2:
             # most passages are too short to resolve: the spall is at most the lower bound
             bound = self._model(self._speed_hz).lower_bound if self._speed_hz > 0 else math.nan
             flags.add(FLAG_BELOW_BOUND)

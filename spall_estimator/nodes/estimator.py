@@ -64,7 +64,7 @@ class SpallEstimatorNode(Node):
         self.bearing = bearing_from_parameters(c)
         self.core = SpallEstimator(
             self.bearing, c['sample_rate'], c['radial_load'], method=c['method'],
-            window_passes=c['window.passes'],
+            window_passes=c['window.passes'], window_seconds=c['window.seconds'],
             settings=DetectorSettings(impact_sharpness=c['detector.impact_sharpness']))
         self.add_on_set_parameters_callback(self._on_set)
         rel = (ReliabilityPolicy.RELIABLE if c['qos.reliability'] == 'reliable'
