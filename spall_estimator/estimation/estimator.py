@@ -61,6 +61,10 @@ FLAG_LOAD_RANGE = 'load_out_of_range'
 FLAG_FEW = 'few_passes'
 FLAG_RATE_LOW = 'low_sample_rate'
 
+#: ball-pass periods of de-stress without any impact candidate before the stream is taken
+#: for one whose balls do not fly (not merely one that has just started) [1]
+QUIET_PERIODS = 20
+
 #: the detector is validated at 51200 and 102400 Hz (mean width errors 1-2%); at 25600 Hz a
 #: sample (39 us) is as long as the flights near the lower bound and the errors reach
 #: 13-18% (BENCHMARKS.md): below this rate every estimate carries FLAG_RATE_LOW [Hz]
@@ -316,6 +320,8 @@ class SpallEstimator:
         if self.sample_rate < MIN_VALIDATED_RATE:
             self._flags.add(FLAG_RATE_LOW)
         self._speed_hz = math.nan
+        self._quiet_since: float | None = None  # stream time since which nothing was found
+        self._stream_end = math.nan             # stream time of the end of the last frame
         self._models: dict[tuple[float, float, str], TimingModel] = {}
         self._detector = EventDetector(self.sample_rate, self._tti_window,
                                        bearing.ball_pass_frequency_outer, settings,
@@ -400,6 +406,7 @@ class SpallEstimator:
     def reset_stream(self) -> None:
         """Break the sample timeline (a gap, a restart): events restart at the next frame."""
         self._detector.reset()
+        self._quiet_since = None
 
     def process(self, samples: npt.ArrayLike, t0: float, shaft_hz: float | None
                 ) -> list[PassageEstimate]:
@@ -415,17 +422,23 @@ class SpallEstimator:
             self._flags.discard(flag)
         if shaft_hz is None or not math.isfinite(shaft_hz):
             self._flags.add(FLAG_SPEED_MISSING)
-            self._detector.reset()
+            self.reset_stream()
             return []
         if not SPEED_RANGE_HZ[0] <= shaft_hz <= SPEED_RANGE_HZ[1]:
             self._flags.add(FLAG_SPEED_RANGE)
-            self._detector.reset()
+            self.reset_stream()
             return []
         if FLAG_LOAD_RANGE in self._flags:
-            self._detector.reset()
+            self.reset_stream()
             return []
         self._speed_hz = float(shaft_hz)
-        found, rejected = self._detector.process(samples, t0, float(shaft_hz))
+        x = np.asarray(samples, dtype=np.float64)
+        if self._quiet_since is None:
+            self._quiet_since = float(t0)
+        self._stream_end = float(t0) + x.size / self.sample_rate
+        found, rejected = self._detector.process(x, t0, float(shaft_hz))
+        if found or rejected:
+            self._quiet_since = self._stream_end
         self.n_rejected += len(rejected)
         self.rejections.extend(rejected)
         self._recent.extend(sorted([(r.t, r.reason in UNRESOLVED) for r in rejected]
@@ -467,7 +480,9 @@ class SpallEstimator:
             return Estimate(bound, (0.0, bound), tti, len(widths), self.n_rejected,
                             self.method, tuple(sorted(flags)), self._impact_peak())
         clear = self._detector.settings.destress_clear_sigma
-        if not widths and self._detector.destress_snr >= clear:
+        quiet = (self._stream_end - self._quiet_since) * self.bearing.ball_pass_frequency_outer(
+            self._speed_hz) if self._quiet_since is not None and self._speed_hz > 0 else 0.0
+        if not widths and quiet >= QUIET_PERIODS and self._detector.destress_snr >= clear:
             # balls unload the ring once a ball-pass period but none strikes: they stay
             # in dual point contact, the spall is at most the lower bound
             bound = self._model(self._speed_hz).lower_bound if self._speed_hz > 0 else math.nan
