@@ -145,3 +145,12 @@ def highpass(x, length):
     for i in range(base.size):
         out[i] = x[i + delay] - base[i]
     return out
+
+
+def compile_all() -> None:
+    """Compile (or load from numba's cache) every kernel now, not on the first frame."""
+    x = np.zeros(256)
+    highpass(x, 5)
+    weights = np.zeros((65, 14))
+    impact_and_destress(x, x, 200, 100, 190, np.ones(13) / 13.0, np.ones(9) / 9.0, weights,
+                        32, 8)

@@ -42,6 +42,7 @@ import numpy as np
 import numpy.typing as npt
 from scipy.stats import norm
 
+from spall_estimator.detection import kernels
 from spall_estimator.detection.detector import DetectorSettings, EventDetector, UNRESOLVED
 from spall_estimator.detection.detector import Rejection
 from spall_estimator.errors import DomainError
@@ -394,10 +395,11 @@ class SpallEstimator:
 
     def warm_up(self, shaft_hz: float) -> None:
         """
-        Build the timing model of an operating point now (compiles the reduced model once).
+        Compile the detector and build the timing model of an operating point now.
 
         :param shaft_hz: the expected shaft speed [Hz].
         """
+        kernels.compile_all()
         if math.isfinite(shaft_hz) and SPEED_RANGE_HZ[0] <= shaft_hz <= SPEED_RANGE_HZ[1] \
                 and FLAG_LOAD_RANGE not in self._flags:
             self._model(shaft_hz)
