@@ -191,3 +191,21 @@ def test_window_in_seconds_keeps_the_latest_passages():
     assert_allclose(est.estimate().width, 2e-3, rtol=0.01)
     with pytest.raises(ValueError, match='window_seconds'):
         SpallEstimator(B, FS, F, window_seconds=-1.0)
+
+
+def test_no_below_bound_claim_while_a_stream_starts():
+    # before the first passage of a 2 mm spall is found the de-stresses are already there;
+    # only 20 ball-pass periods without a passage make them a dual-contact spall
+    x = BearingSimulator(B, 2e-3, 20.0, F).read(int(0.5 * FS))
+    est = SpallEstimator(B, FS, F)
+    for k in range(0, len(x), 1024):
+        est.process(x[k:k + 1024], k / FS, 20.0)
+        assert 'below_lower_bound' not in est.estimate().flags
+    assert_allclose(est.estimate().width, 2e-3, rtol=0.01)
+    # a 0.2 mm spall under the 14.37 kg ring (bound 0.51 mm) never lets a ball fly
+    x = BearingSimulator(B, 0.2e-3, 20.0, F).read(int(1.0 * FS))
+    est = SpallEstimator(B, FS, F)
+    for k in range(0, len(x), 1024):
+        est.process(x[k:k + 1024], k / FS, 20.0)
+    e = est.estimate()
+    assert 'below_lower_bound' in e.flags and e.ci[0] <= 0.2e-3 <= e.ci[1] == e.width

@@ -62,8 +62,8 @@ FLAG_LOAD_RANGE = 'load_out_of_range'
 FLAG_FEW = 'few_passes'
 FLAG_RATE_LOW = 'low_sample_rate'
 
-#: ball-pass periods of de-stress without any impact candidate before the stream is taken
-#: for one whose balls do not fly (not merely one that has just started) [1]
+#: ball-pass periods of de-stress without a passage before the stream is taken for one
+#: whose balls do not fly (not merely one that has just started) [1]
 QUIET_PERIODS = 20
 
 #: the detector is validated at 51200 and 102400 Hz (mean width errors 1-2%); at 25600 Hz a
@@ -321,7 +321,7 @@ class SpallEstimator:
         if self.sample_rate < MIN_VALIDATED_RATE:
             self._flags.add(FLAG_RATE_LOW)
         self._speed_hz = math.nan
-        self._quiet_since: float | None = None  # stream time since which nothing was found
+        self._quiet_since: float | None = None  # stream time since the last passage found
         self._stream_end = math.nan             # stream time of the end of the last frame
         self._models: dict[tuple[float, float, str], TimingModel] = {}
         self._detector = EventDetector(self.sample_rate, self._tti_window,
@@ -439,7 +439,7 @@ class SpallEstimator:
             self._quiet_since = float(t0)
         self._stream_end = float(t0) + x.size / self.sample_rate
         found, rejected = self._detector.process(x, t0, float(shaft_hz))
-        if found or rejected:
+        if found:
             self._quiet_since = self._stream_end
         self.n_rejected += len(rejected)
         self.rejections.extend(rejected)
@@ -475,22 +475,17 @@ class SpallEstimator:
         med, lo, hi = median_interval(widths)
         tti = float(np.median([p.tti_ad for p in self._window])) if widths else math.nan
         flags = set(self._flags)
-        if self._recent and sum(u for _, u in self._recent) > len(self._recent) / 2:
-            # most passages are too short to resolve: the spall is at most the lower bound
+        # most passages too short to resolve, or balls that unload the ring once a
+        # ball-pass period but never strike (dual point contact): at most the lower bound
+        unresolved = bool(self._recent) and \
+            sum(u for _, u in self._recent) > len(self._recent) / 2
+        dual_contact = not widths and self._quiet_periods() >= QUIET_PERIODS \
+            and self._detector.destress_snr >= self._detector.settings.destress_clear_sigma
+        if unresolved or dual_contact:
             bound = self._model(self._speed_hz).lower_bound if self._speed_hz > 0 else math.nan
             flags.add(FLAG_BELOW_BOUND)
             return Estimate(bound, (0.0, bound), tti, len(widths), self.n_rejected,
                             self.method, tuple(sorted(flags)), self._impact_peak())
-        clear = self._detector.settings.destress_clear_sigma
-        quiet = (self._stream_end - self._quiet_since) * self.bearing.ball_pass_frequency_outer(
-            self._speed_hz) if self._quiet_since is not None and self._speed_hz > 0 else 0.0
-        if not widths and quiet >= QUIET_PERIODS and self._detector.destress_snr >= clear:
-            # balls unload the ring once a ball-pass period but none strikes: they stay
-            # in dual point contact, the spall is at most the lower bound
-            bound = self._model(self._speed_hz).lower_bound if self._speed_hz > 0 else math.nan
-            flags.add(FLAG_BELOW_BOUND)
-            return Estimate(bound, (0.0, bound), tti, 0, self.n_rejected, self.method,
-                            tuple(sorted(flags)), math.nan)
         if len(widths) < 6:
             flags.add(FLAG_FEW)
         if widths:
@@ -500,6 +495,13 @@ class SpallEstimator:
                     flags.add(flag)
         return Estimate(med, (lo, hi), tti, len(widths), self.n_rejected, self.method,
                         tuple(sorted(flags)), self._impact_peak())
+
+    def _quiet_periods(self) -> float:
+        """Ball-pass periods since the detector last found a passage [1]."""
+        if self._quiet_since is None or not self._speed_hz > 0:
+            return 0.0
+        period = 1.0 / self.bearing.ball_pass_frequency_outer(self._speed_hz)
+        return (self._stream_end - self._quiet_since) / period
 
     def _impact_peak(self) -> float:
         peaks = [-p.peak_d for p in self._window if math.isfinite(p.peak_d)]
