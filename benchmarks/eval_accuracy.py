@@ -24,7 +24,7 @@ For every run the same frames go through the estimator with each method; the
 table gives the mean absolute width error per method, and the worst case.
 
 Run: .venv/bin/python benchmarks/eval_accuracy.py [--seconds S] [--workers N] [--csv FILE]
-     [--cache DIR] [--sample-rate HZ]
+     [--cache DIR] [--sample-rate HZ] [--resonance-hz HZ]
 """
 
 import argparse
@@ -36,26 +36,31 @@ import os
 import numpy as np
 from spall_estimator.estimation.estimator import SpallEstimator
 from spall_estimator.physics.bearing import Bearing
+from spall_estimator.simulation.sensor import SensorOptions
 from spall_estimator.simulation.simulator import BearingSimulator
 
 WIDTHS = (0.75e-3, 1e-3, 1.5e-3, 2e-3, 3e-3, 4.5e-3)
 MASSES = (14.37, 40.0, 110.0)
 SPEEDS = (10.0, 20.0, 40.0)
 METHODS = ('polar-exact', 'polar', 'cartesian', 'reference', 'arc')
+RESONANCE_DAMPING = 0.05
 
 
-def simulate(width, mass, hz, seconds, cache, fs=51200.0):
+def simulate(width, mass, hz, seconds, cache, fs=51200.0, resonance_hz=0.0):
     """Clean signal of one run [m/s^2] and its sample rate [Hz], from the cache if there."""
     path = None
     if cache:
         os.makedirs(cache, exist_ok=True)
         rate = '' if fs == 51200.0 else f'_{fs:g}sps'
+        rate += f'_res{resonance_hz:g}' if resonance_hz else ''
         path = os.path.join(cache, f'{width * 1e6:.0f}um_{mass:g}kg_{hz:g}hz_{seconds:g}s'
                             f'{rate}.npy')
         if os.path.exists(path):
             return np.load(path), fs
     bearing = Bearing(inner_mass=mass)
-    sim = BearingSimulator(bearing, width, hz, mass * bearing.gravity, sample_rate=fs)
+    sensor = SensorOptions(resonance_hz=resonance_hz, resonance_damping=RESONANCE_DAMPING)
+    sim = BearingSimulator(bearing, width, hz, mass * bearing.gravity, sample_rate=fs,
+                           sensor=sensor)
     clean = sim.read(int(seconds * sim.sample_rate))
     if path:
         np.save(path, clean)
@@ -63,10 +68,10 @@ def simulate(width, mass, hz, seconds, cache, fs=51200.0):
 
 
 def run_case(case):
-    width, mass, hz, seconds, cache, rate = case
+    width, mass, hz, seconds, cache, rate, resonance_hz = case
     bearing = Bearing(inner_mass=mass)
     load = mass * bearing.gravity
-    clean, fs = simulate(width, mass, hz, seconds, cache, rate)
+    clean, fs = simulate(width, mass, hz, seconds, cache, rate, resonance_hz)
     n = clean.size
     # the impact peak: the acceleration extreme at D (the clean run's passages, median)
     # a run whose balls do not fly has no impact: its deepest trough stands in for it
@@ -114,10 +119,13 @@ def main() -> None:
     parser.add_argument('--csv', default=None, help='write every run to this CSV file')
     parser.add_argument('--sample-rate', type=float, default=51200.0,
                         help='sample rate of the simulated sensor [Hz] (default 51200)')
+    parser.add_argument('--resonance-hz', type=float, default=0.0,
+                        help='a sensor resonance at this frequency [Hz] (damping ratio '
+                        f'{RESONANCE_DAMPING:g}); default none')
     parser.add_argument('--cache', default=None,
                         help='keep the simulated signals in this folder and reuse them')
     args = parser.parse_args()
-    cases = [(w, m, s, args.seconds, args.cache, args.sample_rate)
+    cases = [(w, m, s, args.seconds, args.cache, args.sample_rate, args.resonance_hz)
              for w, m, s in itertools.product(WIDTHS, MASSES, SPEEDS)]
     with ProcessPoolExecutor(max_workers=args.workers) as pool:
         rows = [r for batch in pool.map(run_case, cases) for r in batch]
@@ -126,7 +134,8 @@ def main() -> None:
             writer = csv.DictWriter(f, fieldnames=list(rows[0]))
             writer.writeheader()
             writer.writerows(rows)
-    print(f'{len(cases)} runs of {args.seconds:g} s at {args.sample_rate:g} Hz: widths '
+    sensor = f', sensor resonance {args.resonance_hz:g} Hz' if args.resonance_hz else ''
+    print(f'{len(cases)} runs of {args.seconds:g} s at {args.sample_rate:g} Hz{sensor}: widths '
           f'{WIDTHS[0] * 1e3:g}-{WIDTHS[-1] * 1e3:g} mm, inner rings {MASSES} kg, speeds '
           f'{SPEEDS} rps')
     print('a run flagged below_lower_bound reports "at most the bound": its error is 0 when the '
