@@ -73,11 +73,16 @@ def run_case(case):
     load = mass * bearing.gravity
     clean, fs = simulate(width, mass, hz, seconds, cache, rate, resonance_hz)
     n = clean.size
+
+    def feed(x, method):
+        est = SpallEstimator(bearing, fs, load, method=method, window_passes=10_000)
+        for k in range(0, n - 1023, 1024):
+            est.process(x[k:k + 1024], k / fs, hz)
+        return est
+
     # the impact peak: the acceleration extreme at D (the clean run's passages, median)
     # a run whose balls do not fly has no impact: its deepest trough stands in for it
-    probe = SpallEstimator(bearing, fs, load, window_passes=10_000)
-    for k in range(0, n - 1023, 1024):
-        probe.process(clean[k:k + 1024], k / fs, hz)
+    probe = feed(clean, 'polar-exact')
     at_d = [np.abs(clean[max(i - 1, 0):i + 2]).max()
             for i in (int(round(p.t_d * fs)) for p in probe.passes)]
     # (or the depth of its sharp part, where the impact strikes a ring still accelerating
@@ -90,10 +95,8 @@ def run_case(case):
     rows = []
     for label, x in (('clean', clean), ('noisy', noisy)):
         for method in METHODS:
-            est = SpallEstimator(bearing, fs, load, method=method,
-                                 window_passes=10_000)
-            for k in range(0, n - 1023, 1024):
-                est.process(x[k:k + 1024], k / fs, hz)
+            # (the probe is the clean polar-exact run: not fed twice)
+            est = probe if (label, method) == ('clean', 'polar-exact') else feed(x, method)
             e = est.estimate()
             rows.append({'width_mm': width * 1e3, 'mass_kg': mass, 'shaft_hz': hz,
                          'noise': label, 'noise_std': sigma if label == 'noisy' else 0.0,

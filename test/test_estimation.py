@@ -209,3 +209,9 @@ def test_no_below_bound_claim_while_a_stream_starts():
         est.process(x[k:k + 1024], k / FS, 20.0)
     e = est.estimate()
     assert 'below_lower_bound' in e.flags and e.ci[0] <= 0.2e-3 <= e.ci[1] == e.width
+
+
+def test_node_default_sharpness_is_the_detectors():
+    from spall_estimator.detection.detector import DetectorSettings
+    from spall_estimator.parameters import ESTIMATOR_DEFAULTS
+    assert ESTIMATOR_DEFAULTS['detector.impact_sharpness'] == DetectorSettings.impact_sharpness

@@ -261,17 +261,13 @@ class SpallEstimatorNode(Node):
                 else OK
             st.message = 'no spall passages detected' if st.level == OK else \
                 'cannot estimate: ' + ', '.join(f for f in flags if f != 'few_passes')
-        elif FLAG_BELOW_BOUND in flags:
-            # an upper limit: the balls do not fly (or too briefly to time)
+        else:
             st.level = ERROR if e.width >= self.cfg['health.error_width'] else \
                 WARN if e.width >= self.cfg['health.warn_width'] else OK
-            st.message = f'spall at most {e.width * 1e3:.2f} mm (at the lower bound)'
-        elif e.width >= self.cfg['health.error_width']:
-            st.level, st.message = ERROR, f'spall {e.width * 1e3:.2f} mm'
-        elif e.width >= self.cfg['health.warn_width']:
-            st.level, st.message = WARN, f'spall {e.width * 1e3:.2f} mm'
-        else:
-            st.level, st.message = OK, f'spall {e.width * 1e3:.2f} mm'
+            # below the bound the width is an upper limit: the balls do not fly (or too
+            # briefly to time)
+            st.message = (f'spall at most {e.width * 1e3:.2f} mm (at the lower bound)'
+                          if FLAG_BELOW_BOUND in flags else f'spall {e.width * 1e3:.2f} mm')
 
         def mm(x: float) -> str:
             return f'{x * 1e3:.4f}' if math.isfinite(x) else ''
