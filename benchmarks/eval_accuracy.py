@@ -25,6 +25,14 @@ table gives the mean absolute width error per method, and the worst case.
 
 Run: .venv/bin/python benchmarks/eval_accuracy.py [--seconds S] [--workers N] [--csv FILE]
      [--cache DIR] [--sample-rate HZ] [--resonance-hz HZ]
+
+The measurement-chain grid (issue 12): ``--chain all`` (or one chain's name) runs the
+grid through each chain of :data:`CHAINS` with the default method only: structural modes
+applied to the cached model signal at the output rate (the simulator applies them at its
+4x cell rate, before the anti-aliasing; the same filters), gear and shaft tones, cage
+slip and speed drift (simulated anew); noise 10% of the impact as above. ``--source
+pheno`` uses the phenomenological generator (known A and D, no dynamics) instead of the
+general model, at 20 rps with widths 1-4.5 mm: a source the equaliser was not tuned on.
 """
 
 import argparse
@@ -34,8 +42,11 @@ import itertools
 import os
 
 import numpy as np
-from spall_estimator.estimation.estimator import SpallEstimator
+from spall_estimator.detection.equaliser import EqualiserSettings
+from spall_estimator.estimation.estimator import SpallEstimator, timing_model
 from spall_estimator.physics.bearing import Bearing
+from spall_estimator.simulation.chain import Mode, ModeFilter, Tones
+from spall_estimator.simulation.phenomenological import passage_signal
 from spall_estimator.simulation.sensor import SensorOptions
 from spall_estimator.simulation.simulator import BearingSimulator
 
@@ -44,6 +55,19 @@ MASSES = (14.37, 40.0, 110.0)
 SPEEDS = (10.0, 20.0, 40.0)
 METHODS = ('polar-exact', 'polar', 'cartesian', 'reference', 'arc')
 RESONANCE_DAMPING = 0.05
+
+#: the chain grid: name -> dict(modes, gear (teeth, amplitudes), slip, drift)
+CHAINS = {f'{f / 1e3:g}kHz_z{z:g}': {'modes': (Mode(f, z),)}
+          for f in (2000.0, 3000.0, 5000.0, 8000.0, 12000.0, 20000.0) for z in (0.02, 0.05, 0.2)}
+CHAINS.update({
+    'housing_3k_9k': {'modes': (Mode(3000.0, 0.05), Mode(9000.0, 0.05))},
+    'housing_3_6_11k': {'modes': (Mode(3000.0, 0.02), Mode(6000.0, 0.05), Mode(11000.0, 0.03))},
+    'mount_10k_gear': {'modes': (Mode(10000.0, 0.05),), 'gear': (37, (2.0, 1.0, 0.5)),
+                       'shaft': (1.0, 0.5)},
+    'slip_1pct': {'slip': 0.01},
+    'slip_2pct': {'slip': 0.02, 'modes': (Mode(5000.0, 0.05),)},
+    'drift_3pct': {'drift': 0.03, 'slip': 0.01},
+})
 
 
 def simulate(width, mass, hz, seconds, cache, fs=51200.0, resonance_hz=0.0):
@@ -65,6 +89,123 @@ def simulate(width, mass, hz, seconds, cache, fs=51200.0, resonance_hz=0.0):
     if path:
         np.save(path, clean)
     return clean, sim.sample_rate
+
+
+def chain_signal(width, mass, hz, seconds, cache, fs, chain):
+    """Return the clean signal of one run through one chain, and its frames' speeds."""
+    slip, drift = chain.get('slip', 0.0), chain.get('drift', 0.0)
+    if slip or drift:
+        bearing = Bearing(inner_mass=mass)
+        sensor = SensorOptions(slip=slip, speed_drift=drift, drift_seconds=1.0)
+        sim = BearingSimulator(bearing, width, hz, mass * bearing.gravity, sample_rate=fs,
+                               sensor=sensor, seed=int(width * 1e6))
+        frames = list(sim.frames(1024, int(seconds * fs) // 1024))
+        x = np.concatenate([f.samples for f in frames])
+        speeds = [f.shaft_hz for f in frames]
+    else:
+        x, _ = simulate(width, mass, hz, seconds, cache, fs)
+        speeds = [hz] * (x.size // 1024)
+    for mode in chain.get('modes', ()):
+        if mode.frequency < 0.5 * fs:
+            x = ModeFilter(fs, mode).process(x)
+    if 'gear' in chain or 'shaft' in chain:
+        teeth, amps = chain.get('gear', (0, ()))
+        x = x + Tones(chain.get('shaft', ()), teeth, amps).process(x.size, fs, hz)
+    return x, speeds
+
+
+def pheno_signal(width, mass, hz, seconds, fs, chain):
+    """Return the phenomenological signal of one run (known A-to-D time, the chain's modes)."""
+    bearing = Bearing(inner_mass=mass)
+    tm = timing_model(bearing, hz, mass * bearing.gravity)
+    tad = float(np.interp(width, tm.widths, tm.tti_ad))
+    modes = tuple(m for m in chain.get('modes', ()) if m.frequency < 2.0 * fs)
+    x, _ = passage_signal(fs, seconds, 1.0 / bearing.ball_pass_frequency_outer(hz), tad,
+                          slip=chain.get('slip', 0.0), modes=modes, seed=int(width * 1e6))
+    if 'gear' in chain or 'shaft' in chain:
+        teeth, amps = chain.get('gear', (0, ()))
+        x = x + Tones(chain.get('shaft', ()), teeth, amps).process(x.size, fs, hz)
+    return x, [hz] * (x.size // 1024)
+
+
+def run_chain_case(case):
+    """One run of the chain grid: clean and noisy, default method."""
+    width, mass, hz, seconds, cache, fs, name, source, equalise = case
+    chain = CHAINS[name]
+    bearing = Bearing(inner_mass=mass)
+    load = mass * bearing.gravity
+    if source == 'pheno':
+        x, speeds = pheno_signal(width, mass, hz, seconds, fs, chain)
+    else:
+        x, speeds = chain_signal(width, mass, hz, seconds, cache, fs, chain)
+
+    def feed(sig):
+        est = SpallEstimator(bearing, fs, load, window_passes=10_000,
+                             equaliser=EqualiserSettings(enabled=equalise))
+        for j, k in enumerate(range(0, sig.size - 1023, 1024)):
+            est.process(sig[k:k + 1024], k / fs, speeds[j])
+        return est
+
+    probe = feed(x)
+    at_d = [np.abs(x[max(i - 1, 0):i + 2]).max()
+            for i in (int(round(p.t_d * fs)) for p in probe.passes)]
+    peak = float(np.median(at_d)) if at_d else float(-x.min())
+    rng = np.random.default_rng(int(width * 1e6) + int(mass) * 7 + int(hz))
+    rows = []
+    for label, est in (('clean', probe), ('noisy', None)):
+        if est is None:
+            est = feed(x + rng.normal(0.0, 0.1 * peak, x.size))
+        e = est.estimate()
+        rows.append({'chain': name, 'source': source, 'rate': fs, 'width_mm': width * 1e3,
+                     'mass_kg': mass, 'shaft_hz': hz, 'noise': label,
+                     'estimate_mm': e.width * 1e3, 'error_pct': 100.0 * (e.width / width - 1.0),
+                     'n_passes': e.n_passes, 'flags': ' '.join(e.flags),
+                     'modes_hz': ' '.join(f'{m.frequency:.0f}' for m in e.chain_modes),
+                     'sharpness': e.sharpness})
+    return rows
+
+
+def chain_main(args) -> None:
+    """Run the chain grid and print its table."""
+    names = list(CHAINS) if args.chain == 'all' else args.chain.split(',')
+    for name in names:
+        if name not in CHAINS:
+            raise SystemExit(f'unknown chain {name!r}: use all or one of {", ".join(CHAINS)}')
+    if args.source == 'pheno':
+        grid = [(w, 14.37, 20.0) for w in (1e-3, 1.5e-3, 2e-3, 3e-3, 4.5e-3)] + \
+            [(w, 110.0, 40.0) for w in (1.5e-3, 2e-3, 3e-3, 4.5e-3)]
+    else:
+        grid = list(itertools.product(WIDTHS, MASSES, SPEEDS))
+    cases = [(w, m, s, args.seconds, args.cache, args.sample_rate, name, args.source,
+              not args.no_equalise)
+             for name in names for w, m, s in grid]
+    with ProcessPoolExecutor(max_workers=args.workers) as pool:
+        rows = [r for batch in pool.map(run_chain_case, cases, chunksize=4) for r in batch]
+    if args.csv:
+        with open(args.csv, 'w', newline='') as f:
+            writer = csv.DictWriter(f, fieldnames=list(rows[0]))
+            writer.writeheader()
+            writer.writerows(rows)
+    print(f'chain grid, source {args.source}, {len(grid)} runs of {args.seconds:g} s per chain '
+          f'at {args.sample_rate:g} Hz, method polar-exact, equaliser '
+          f'{"off" if args.no_equalise else "on"}; a below_lower_bound run scores as '
+          'in the main table; "unflagged >10%": runs more than 10% off without '
+          'chain_not_equalised or below_lower_bound')
+    print(f'{"chain":<18}{"noise":<7}{"mean |err| %":>13}{"max |err| %":>12}'
+          f'{"chain flag":>11}{"unflagged >10%":>16}')
+    for label in ('clean', 'noisy'):
+        allerr = []
+        for name in names:
+            sel = [r for r in rows if r['chain'] == name and r['noise'] == label]
+            errs = np.array([claim_error(r) for r in sel])
+            errs = np.where(np.isfinite(errs), errs, 100.0)
+            allerr.extend(errs.tolist())
+            flagged = sum('chain_not_equalised' in r['flags'] for r in sel)
+            bad = sum(e > 10.0 and 'chain_not_equalised' not in r['flags']
+                      and 'below_lower_bound' not in r['flags'] for e, r in zip(errs, sel))
+            print(f'{name:<18}{label:<7}{errs.mean():>13.2f}{errs.max():>12.2f}{flagged:>11}'
+                  f'{bad:>16}')
+        print(f'{"all chains":<18}{label:<7}{np.mean(allerr):>13.2f}{np.max(allerr):>12.2f}')
 
 
 def run_case(case):
@@ -127,7 +268,17 @@ def main() -> None:
                         f'{RESONANCE_DAMPING:g}); default none')
     parser.add_argument('--cache', default=None,
                         help='keep the simulated signals in this folder and reuse them')
+    parser.add_argument('--chain', default=None,
+                        help='run the measurement-chain grid: all, or chain names joined by '
+                        'commas (see CHAINS)')
+    parser.add_argument('--source', default='general', choices=('general', 'pheno'),
+                        help='signal source of the chain grid (default general)')
+    parser.add_argument('--no-equalise', action='store_true',
+                        help='chain grid without the blind equaliser (for comparison)')
     args = parser.parse_args()
+    if args.chain:
+        chain_main(args)
+        return
     cases = [(w, m, s, args.seconds, args.cache, args.sample_rate, args.resonance_hz)
              for w, m, s in itertools.product(WIDTHS, MASSES, SPEEDS)]
     with ProcessPoolExecutor(max_workers=args.workers) as pool:

@@ -176,7 +176,9 @@ def test_estimate_command_errors(tmp_path):
 
 
 def test_an_unvalidated_sample_rate_is_flagged():
-    assert 'low_sample_rate' in SpallEstimator(B, 25600.0, F).estimate().flags
+    # validated from 25.6 kHz up (the detector works on the stream resampled to 51.2 kHz)
+    assert 'low_sample_rate' in SpallEstimator(B, 20000.0, F).estimate().flags
+    assert 'low_sample_rate' not in SpallEstimator(B, 25600.0, F).estimate().flags
     assert 'low_sample_rate' not in SpallEstimator(B, 51200.0, F).estimate().flags
 
 

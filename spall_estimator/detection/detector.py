@@ -84,6 +84,8 @@ class Passage:
     :param peak_d: acceleration at D, after the high-pass [m/s^2].
     :param noise: robust noise level at the time [m/s^2].
     :param shaft_hz: shaft speed used [Hz].
+    :param sharpness: depth of the impact's spike through the narrow filter over that
+        through the wide one [1] (see ``DetectorSettings.impact_sharpness``).
     """
 
     t_a: float
@@ -92,6 +94,7 @@ class Passage:
     peak_d: float
     noise: float
     shaft_hz: float
+    sharpness: float = math.nan
 
     @property
     def tti_ad(self) -> float:
@@ -416,7 +419,8 @@ class EventDetector:
             _LANCZOS_OVERSAMPLE, m)
         t_d = self._t_origin + (y0 + pd) / fs
         # sharpness: the spike seen through the narrower filter, at the sample nearest D
-        sharp = narrow < self.settings.impact_sharpness * self._z[int(round(pd))]
+        ratio = narrow / min(self._z[int(round(pd))], -1e-300)
+        sharp = ratio > self.settings.impact_sharpness
         if top < self.settings.destress_sigma * noise * 0.7:
             return Rejection(t_d, NO_DESTRESS)
         # a passage is unresolvable (rather than unclear) only after a clear de-stress
@@ -434,7 +438,7 @@ class EventDetector:
         if not t_a < t_d:
             return Rejection(t_d, 'A does not precede D')
         return Passage(t_a=t_a, t_d=t_d, peak_a=va, peak_d=vd, noise=noise,
-                       shaft_hz=self._shaft_hz)
+                       shaft_hz=self._shaft_hz, sharpness=ratio)
 
     def _trim(self) -> None:
         if self._y0 is None or not self._shaft_hz > 0.0:

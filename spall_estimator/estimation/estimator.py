@@ -45,6 +45,8 @@ from scipy.stats import norm
 from spall_estimator.detection import kernels
 from spall_estimator.detection.detector import DetectorSettings, EventDetector, UNRESOLVED
 from spall_estimator.detection.detector import Rejection
+from spall_estimator.detection.equaliser import BlindEqualiser, ChainMode, EqualiserSettings
+from spall_estimator.detection.equaliser import StreamResampler
 from spall_estimator.errors import DomainError
 from spall_estimator.physics import closed_form as cf
 from spall_estimator.physics.bearing import Bearing
@@ -61,15 +63,25 @@ FLAG_SPEED_RANGE = 'speed_out_of_range'
 FLAG_LOAD_RANGE = 'load_out_of_range'
 FLAG_FEW = 'few_passes'
 FLAG_RATE_LOW = 'low_sample_rate'
+FLAG_CHAIN = 'chain_not_equalised'
+
+#: impacts whose median sharpness (after equalisation) is under this were smeared by a
+#: chain the equaliser could not undo (a heavily damped or a low mode): flat sensors and
+#: equalised chains give 0.6-0.9, the failures measured 0.39 (BENCHMARKS.md) [1]
+CHAIN_SHARPNESS = 0.5
+
+#: the rate the detector works at [Hz]: the stream is resampled to it (after the chain's
+#: equalisation, at the stream's own rate), so the detector's time scales, designed and
+#: validated at this rate, are the same in seconds whatever the DAQ's rate
+WORK_RATE = 51200.0
 
 #: ball-pass periods of de-stress without a passage before the stream is taken for one
 #: whose balls do not fly (not merely one that has just started) [1]
 QUIET_PERIODS = 20
 
-#: the detector is validated at 51200 and 102400 Hz (mean width errors 1-2%); at 25600 Hz a
-#: sample (39 us) is as long as the flights near the lower bound and the errors reach
-#: 13-18% (BENCHMARKS.md): below this rate every estimate carries FLAG_RATE_LOW [Hz]
-MIN_VALIDATED_RATE = 40000.0
+#: the estimator is validated from 25600 Hz up (BENCHMARKS.md); below it a sample lasts
+#: longer than the flights near the lower bound and every estimate carries FLAG_RATE_LOW [Hz]
+MIN_VALIDATED_RATE = 25000.0
 
 SPEED_RANGE_HZ = (0.5, 500.0)
 #: a spike that is not sharp is the corner of a re-loading (no flight) only while, read as
@@ -228,6 +240,7 @@ class PassageEstimate:
     shaft_hz: float
     peak_a: float = math.nan
     peak_d: float = math.nan
+    sharpness: float = math.nan
 
     @property
     def tti_ad(self) -> float:
@@ -248,6 +261,9 @@ class Estimate:
     :param method: width method.
     :param flags: flags that hold now.
     :param impact_peak: median depth of the impacts' sharp part [m/s^2].
+    :param chain_modes: resonances of the measurement chain the equaliser undoes.
+    :param chain_noise_gain: white-noise gain of the equaliser [1].
+    :param sharpness: median sharpness of the window's impacts [1].
     """
 
     width: float
@@ -258,6 +274,9 @@ class Estimate:
     method: str
     flags: tuple[str, ...]
     impact_peak: float = math.nan
+    chain_modes: tuple[ChainMode, ...] = ()
+    chain_noise_gain: float = 1.0
+    sharpness: float = math.nan
 
 
 def median_interval(values: Iterable[float], level: float = 0.95) -> tuple[float, float, float]:
@@ -294,11 +313,13 @@ class SpallEstimator:
     :param window_seconds: also drop passages more than this older than the newest [s]; 0
         for no limit.
     :param settings: detector tuning.
+    :param equaliser: tuning of the chain's blind equaliser (enabled by default).
     """
 
     def __init__(self, bearing: Bearing, sample_rate: float, radial_load: float,
                  method: str = DEFAULT_METHOD, window_passes: int = 100,
-                 window_seconds: float = 0.0, settings: DetectorSettings | None = None) -> None:
+                 window_seconds: float = 0.0, settings: DetectorSettings | None = None,
+                 equaliser: EqualiserSettings | None = None) -> None:
         if method not in ESTIMATOR_METHODS:
             known = ', '.join(ESTIMATOR_METHODS)
             raise ValueError(f'unknown method {method!r}: use one of {known}')
@@ -324,7 +345,10 @@ class SpallEstimator:
         self._quiet_since: float | None = None  # stream time since the last passage found
         self._stream_end = math.nan             # stream time of the end of the last frame
         self._models: dict[tuple[float, float, str], TimingModel] = {}
-        self._detector = EventDetector(self.sample_rate, self._tti_window,
+        self._equaliser = BlindEqualiser(self.sample_rate, equaliser)
+        self._resampler = StreamResampler(self.sample_rate, WORK_RATE)
+        self._origin: float | None = None       # stream time of the first sample kept
+        self._detector = EventDetector(self._resampler.fs_out, self._tti_window,
                                        bearing.ball_pass_frequency_outer, settings,
                                        corner_tti=self._corner_tti)
         self._check_load(radial_load)
@@ -363,7 +387,7 @@ class SpallEstimator:
         self._window.clear()
         for p in old:
             self._window.append(self._estimate_passage(p.t_a, p.t_d, p.shaft_hz, p.peak_a,
-                                                       p.peak_d))
+                                                       p.peak_d, p.sharpness))
 
     def _model(self, shaft_hz: float) -> TimingModel:
         key = (shaft_hz, self.radial_load, self.method)
@@ -388,10 +412,10 @@ class SpallEstimator:
                                model.tti_ad))
 
     def _estimate_passage(self, t_a: float, t_d: float, shaft_hz: float,
-                          peak_a: float = math.nan, peak_d: float = math.nan
-                          ) -> PassageEstimate:
+                          peak_a: float = math.nan, peak_d: float = math.nan,
+                          sharpness: float = math.nan) -> PassageEstimate:
         width, flags = self._model(shaft_hz).width(t_d - t_a)
-        return PassageEstimate(t_a, t_d, width, flags, shaft_hz, peak_a, peak_d)
+        return PassageEstimate(t_a, t_d, width, flags, shaft_hz, peak_a, peak_d, sharpness)
 
     def warm_up(self, shaft_hz: float) -> None:
         """
@@ -408,6 +432,9 @@ class SpallEstimator:
     def reset_stream(self) -> None:
         """Break the sample timeline (a gap, a restart): events restart at the next frame."""
         self._detector.reset()
+        self._equaliser.reset()
+        self._resampler.reset()
+        self._origin = None
         self._quiet_since = None
 
     def process(self, samples: npt.ArrayLike, t0: float, shaft_hz: float | None
@@ -438,7 +465,10 @@ class SpallEstimator:
         if self._quiet_since is None:
             self._quiet_since = float(t0)
         self._stream_end = float(t0) + x.size / self.sample_rate
-        found, rejected = self._detector.process(x, t0, float(shaft_hz))
+        if self._origin is None:
+            self._origin = float(t0)
+        y = self._resampler.process(self._equaliser.process(x))
+        found, rejected = self._detector.process(y, self._origin, float(shaft_hz))
         if found:
             self._quiet_since = self._stream_end
         self.n_rejected += len(rejected)
@@ -449,7 +479,8 @@ class SpallEstimator:
         if found:
             # one speed per frame: the passages' widths in one table lookup
             widths, flags = self._model(float(shaft_hz)).widths_of(p.tti_ad for p in found)
-            out = [PassageEstimate(p.t_a, p.t_d, w, f, p.shaft_hz, p.peak_a, p.peak_d)
+            out = [PassageEstimate(p.t_a, p.t_d, w, f, p.shaft_hz, p.peak_a, p.peak_d,
+                                   p.sharpness)
                    for p, w, f in zip(found, widths, flags)]
         self._window.extend(out)
         if self.window_seconds > 0 and self._recent:
@@ -475,6 +506,13 @@ class SpallEstimator:
         med, lo, hi = median_interval(widths)
         tti = float(np.median([p.tti_ad for p in self._window])) if widths else math.nan
         flags = set(self._flags)
+        eq = self._equaliser
+        sharp = [p.sharpness for p in self._window if math.isfinite(p.sharpness)]
+        sharpness = float(np.median(sharp)) if sharp else math.nan
+        if (eq.fits and not eq.undone) or sharpness < CHAIN_SHARPNESS:
+            flags.add(FLAG_CHAIN)
+        chain = {'chain_modes': eq.modes, 'chain_noise_gain': eq.noise_gain,
+                 'sharpness': sharpness}
         # most passages too short to resolve, or balls that unload the ring once a
         # ball-pass period but never strike (dual point contact): at most the lower bound
         unresolved = bool(self._recent) and \
@@ -485,7 +523,7 @@ class SpallEstimator:
             bound = self._model(self._speed_hz).lower_bound if self._speed_hz > 0 else math.nan
             flags.add(FLAG_BELOW_BOUND)
             return Estimate(bound, (0.0, bound), tti, len(widths), self.n_rejected,
-                            self.method, tuple(sorted(flags)), self._impact_peak())
+                            self.method, tuple(sorted(flags)), self._impact_peak(), **chain)
         if len(widths) < 6:
             flags.add(FLAG_FEW)
         if widths:
@@ -494,7 +532,7 @@ class SpallEstimator:
                 if sum(flag in p.flags for p in self._window) > n / 2:
                     flags.add(flag)
         return Estimate(med, (lo, hi), tti, len(widths), self.n_rejected, self.method,
-                        tuple(sorted(flags)), self._impact_peak())
+                        tuple(sorted(flags)), self._impact_peak(), **chain)
 
     def _quiet_periods(self) -> float:
         """Ball-pass periods since the detector last found a passage [1]."""

@@ -22,6 +22,7 @@ import math
 import numpy as np
 import numpy.typing as npt
 from scipy import signal
+from spall_estimator.simulation.chain import Mode, ModeFilter
 
 
 class Decimator:
@@ -96,58 +97,67 @@ class SensorOptions:
     What lies between the outer ring and the data: each off by default.
 
     :param noise_std: white noise standard deviation at the output rate [m/s^2].
-    :param resonance_hz: natural frequency of a structural resonance between ring and
-        sensor [Hz]; 0 for none.
+    :param resonance_hz: natural frequency of a single structural resonance between ring
+        and sensor [Hz]; 0 for none (the same as one entry of ``modes`` of gain 1).
     :param resonance_damping: its damping ratio [1].
     :param offset: constant offset [m/s^2].
+    :param modes: structural modes of housing and mount, in cascade
+        (:class:`~spall_estimator.simulation.chain.Mode`).
+    :param shaft_harmonics: amplitudes of the shaft speed's 1st, 2nd, ... harmonic [m/s^2].
+    :param gear_teeth: teeth of a gear on the shaft [1]; 0 for none.
+    :param gear_harmonics: amplitudes of the gear mesh's 1st, 2nd, ... harmonic [m/s^2].
+    :param slip: std of the cage's random speed factor per ball-pass period [1].
+    :param speed_drift: relative std of the shaft speed's slow random drift [1].
+    :param drift_seconds: correlation time of the drift [s].
     """
 
     noise_std: float = 0.0
     resonance_hz: float = 0.0
     resonance_damping: float = 0.05
     offset: float = 0.0
+    modes: tuple[Mode, ...] = ()
+    shaft_harmonics: tuple[float, ...] = ()
+    gear_teeth: int = 0
+    gear_harmonics: tuple[float, ...] = ()
+    slip: float = 0.0
+    speed_drift: float = 0.0
+    drift_seconds: float = 2.0
 
     def __post_init__(self) -> None:
         """Reject negative or non-finite settings."""
-        for name in ('noise_std', 'resonance_hz', 'resonance_damping'):
+        for name in ('noise_std', 'resonance_hz', 'resonance_damping', 'slip', 'speed_drift'):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0.0):
                 raise ValueError(f'sensor {name} must be a non-negative number, got {value!r}')
         if not math.isfinite(self.offset):
             raise ValueError(f'sensor offset must be finite, got {self.offset!r}')
+        if not (math.isfinite(self.drift_seconds) and self.drift_seconds > 0.0):
+            raise ValueError(f'sensor drift_seconds must be positive, got {self.drift_seconds!r}')
+        if self.gear_teeth < 0:
+            raise ValueError(f'sensor gear_teeth must be non-negative, got {self.gear_teeth!r}')
+        for name in ('shaft_harmonics', 'gear_harmonics'):
+            if not all(math.isfinite(v) for v in getattr(self, name)):
+                raise ValueError(f'sensor {name} must be finite amplitudes')
+        if self.slip > 0.2 or self.speed_drift > 0.2:
+            raise ValueError('sensor slip and speed_drift are fractions of at most 0.2')
+
+    @property
+    def all_modes(self) -> tuple[Mode, ...]:
+        """``modes`` plus the single ``resonance_hz`` one, if set."""
+        extra = (Mode(self.resonance_hz, self.resonance_damping),) if self.resonance_hz else ()
+        return extra + tuple(self.modes)
 
 
-class Resonance:
+def Resonance(fs: float, natural_hz: float, damping: float) -> ModeFilter:  # noqa: N802
     """
     Base-excitation transmissibility of a single-mode structure, streaming.
 
-    ``H(s) = (2ζω s + ω²) / (s² + 2ζω s + ω²)``: the sensor's acceleration for the
-    ring's, discretised by the bilinear transform prewarped at the resonance.
+    ``H(s) = (2 zeta w s + w^2) / (s^2 + 2 zeta w s + w^2)``: the sensor's acceleration for
+    the ring's, discretised by the bilinear transform prewarped at the resonance.
 
     :param fs: sample rate [Hz].
     :param natural_hz: natural frequency [Hz], below fs/2.
-    :param damping: damping ratio [1], positive.
+    :param damping: damping ratio [1], in (0, 1].
+    :returns: the filter (a :class:`~spall_estimator.simulation.chain.ModeFilter` of gain 1).
     """
-
-    def __init__(self, fs: float, natural_hz: float, damping: float) -> None:
-        if not 0.0 < natural_hz < fs / 2.0:
-            raise ValueError(f'resonance {natural_hz} Hz must lie in (0, {fs / 2} Hz)')
-        if damping <= 0.0:
-            raise ValueError('resonance damping ratio must be positive')
-        w = 2.0 * math.pi * natural_hz
-        # prewarp so the digital resonance sits at natural_hz
-        wd = 2.0 * fs * math.tan(w / (2.0 * fs))
-        b, a = signal.bilinear([2.0 * damping * wd, wd * wd],
-                               [1.0, 2.0 * damping * wd, wd * wd], fs=fs)
-        self.b, self.a = b, a
-        self._zi = np.zeros(max(len(a), len(b)) - 1)
-
-    def process(self, x: npt.ArrayLike) -> npt.NDArray[np.float64]:
-        """
-        Filter the next block.
-
-        :param x: ring acceleration [m/s^2].
-        :returns: sensor acceleration [m/s^2].
-        """
-        y, self._zi = signal.lfilter(self.b, self.a, np.asarray(x, dtype=float), zi=self._zi)
-        return y
+    return ModeFilter(fs, Mode(natural_hz, damping))

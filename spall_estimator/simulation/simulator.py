@@ -38,7 +38,8 @@ from spall_estimator.physics import closed_form as cf
 from spall_estimator.physics.bearing import Bearing
 from spall_estimator.physics.general_model import GeneralModel, ModelEvent
 from spall_estimator.physics.reduced_model import passage, ReducedPassage
-from spall_estimator.simulation.sensor import Decimator, Resonance, SensorOptions
+from spall_estimator.simulation.chain import ModeFilter, SpeedSchedule, Tones
+from spall_estimator.simulation.sensor import Decimator, SensorOptions
 
 MODELS: tuple[str, ...] = ('general', 'reduced')
 #: the longest coarse step of the general model [s]: one step a cell at 51200 Hz x 4 cells,
@@ -107,6 +108,11 @@ class _ReducedStream:
     @property
     def time(self) -> float:
         return self.cells * self.cell_dt
+
+    def set_spacing(self, shaft_hz: float) -> None:
+        """Space the next passages as at ``shaft_hz`` (their shape stays the configured one)."""
+        self._period_steps = (self.steps_per_cell / self.cell_dt
+                              / self.bearing.ball_pass_frequency_outer(shaft_hz))
 
     def run(self, n_cells: int) -> npt.NDArray[np.float64]:
         q = self.steps_per_cell
@@ -188,11 +194,15 @@ class BearingSimulator:
             self._model = _ReducedStream(bearing, shaft_hz, radial_load, width, cell_dt,
                                          first)
         self._decimator = Decimator(self.oversample)
-        self._resonance = None
-        if self.sensor.resonance_hz > 0.0:
-            self._resonance = Resonance(self.sample_rate * self.oversample,
-                                        self.sensor.resonance_hz,
-                                        self.sensor.resonance_damping)
+        self._modes = [ModeFilter(self.sample_rate * self.oversample, m)
+                       for m in self.sensor.all_modes]
+        sens = self.sensor
+        # tones the DAQ's anti-aliasing would remove are left out
+        self._tones = Tones(sens.shaft_harmonics, sens.gear_teeth, sens.gear_harmonics)
+        self._schedule = SpeedSchedule(bearing.ball_pass_frequency_outer(shaft_hz), sens.slip,
+                                       sens.speed_drift, sens.drift_seconds, seed)
+        #: the speed a tachometer on the shaft reads now [Hz] (the drift, not the slip)
+        self.tacho_hz = self.shaft_hz
         self._rng = np.random.default_rng(seed)
         self.samples_out = 0
         self._seq = 0
@@ -213,7 +223,7 @@ class BearingSimulator:
         :param width: spall width [m].
         """
         if shaft_hz is not None:
-            self.shaft_hz = float(shaft_hz)
+            self.shaft_hz = self.tacho_hz = float(shaft_hz)
         if radial_load is not None:
             self.radial_load = float(radial_load)
         if width is not None:
@@ -235,16 +245,44 @@ class BearingSimulator:
         n = int(n)
         if n <= 0:
             return np.zeros(0)
-        cells = self._model.run(self._decimator.needed(n))
-        if self._resonance is not None:
-            cells = self._resonance.process(cells)
-        out = self._decimator.process(cells, n)
+        if not self._schedule.active:
+            out = self._chain(n)
+        else:
+            # the speed factors change at ball-pass period boundaries
+            parts = []
+            done = 0
+            while done < n:
+                t = (self.samples_out + done) / self.sample_rate
+                shaft, cage = self._schedule.advance(t)
+                upto = self._schedule.next_change(t)
+                m = min(n - done, max(1, math.ceil((upto - t) * self.sample_rate - 1e-9)))
+                self.tacho_hz = self.shaft_hz * shaft
+                self._set_model_speed(self.tacho_hz * cage)
+                parts.append(self._chain(m))
+                done += m
+            out = np.concatenate(parts)
         if self.sensor.noise_std > 0.0:
             out += self._rng.normal(0.0, self.sensor.noise_std, n)
         if self.sensor.offset:
             out += self.sensor.offset
         self.samples_out += n
         return out
+
+    def _chain(self, n: int) -> npt.NDArray[np.float64]:
+        """Make the next ``n`` samples: model, modes, anti-aliasing and tones."""
+        cells = self._model.run(self._decimator.needed(n))
+        for mode in self._modes:
+            cells = mode.process(cells)
+        out = self._decimator.process(cells, n)
+        if self._tones.active:
+            out += self._tones.process(n, self.sample_rate, self.tacho_hz)
+        return out
+
+    def _set_model_speed(self, hz: float) -> None:
+        if isinstance(self._model, GeneralModel):
+            self._model.set_operating_point(shaft_hz=hz)
+        else:
+            self._model.set_spacing(hz)
 
     def frames(self, frame_size: int, n_frames: int | None = None) -> Iterator[Frame]:
         """
@@ -260,7 +298,7 @@ class BearingSimulator:
         while n_frames is None or count < n_frames:
             t0 = self.time
             data = self.read(frame_size)
-            yield Frame(self._seq, t0, self.sample_rate, data, self.shaft_hz)
+            yield Frame(self._seq, t0, self.sample_rate, data, self.tacho_hz)
             self._seq += 1
             count += 1
 

@@ -1,0 +1,428 @@
+# Copyright 2026 spall_estimator maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Blind equalisation of the measurement chain, and resampling to the detector's rate.
+
+A housing or a mount between the outer ring and the accelerometer rings at its own
+modes: every impact excites the same lightly damped resonances, so they dominate the
+spectrum of the stream and a low-order linear-prediction (AR) model of the stream puts
+a pair of poles on each of them. The equaliser
+
+1. fits an AR model (Burg's method) to the last ``fit_seconds`` of the stream,
+   high-passed so the ring's slow motion does not steer it, every ``update_seconds``
+   (so it follows a mount that changes with temperature);
+2. keeps the pole pairs that are resonances of the chain: lightly damped (damping ratio
+   under ``max_damping``), between ``min_hz`` and ``max_fraction`` of the sample rate,
+   and standing at least ``min_peak_db`` above the median of the AR spectrum;
+3. cancels them with the FIR ``A(z) / A(1)``, ``A(z)`` the product of
+   ``1 - 2 r cos(theta) z^-1 + r^2 z^-2`` over the kept pairs: unit gain at low
+   frequency, so the de-stress keeps its shape, while each mode's ringing is undone
+   and its phase delay with it (timing is the ring's again);
+4. refits on the equalised stream (``passes`` times) to find modes a stronger one
+   masked, and measures what is left: the strongest resonance peak remaining and the
+   noise gain of the inverse (its white-noise gain relative to its gain at DC).
+
+This is the "fitted modal inverse" of the chain: a full AR pre-whitening would also
+whiten the de-stress pulse and destroy the A event; minimum-entropy deconvolution
+chooses a filter that sharpens impacts but not one that preserves the pulse before
+them. Measured in BENCHMARKS.md (issue 12).
+
+:class:`StreamResampler` brings any input rate to the rate the detector works at, by a
+streaming polyphase FIR with its delay compensated, so the detector's time scales are
+the same in seconds at 20, 25.6, 51.2 or 102.4 kHz.
+
+Both are pure numerical code with ``fs`` and array arguments; neither logs.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from fractions import Fraction
+import math
+
+import numpy as np
+import numpy.typing as npt
+from scipy import signal
+from spall_estimator.detection import kernels
+
+
+@dataclass(frozen=True)
+class EqualiserSettings:
+    """
+    Tuning of the blind equaliser; every value in seconds, hertz or dimensionless.
+
+    :param enabled: equalise (True) or pass the stream through unchanged (False, the
+        default: on a flat sensor the ring's own lightly damped modes would be taken for
+        the chain's, see BENCHMARKS.md).
+    :param order: AR model order [1]; two per mode to be found plus a few for the rest.
+    :param fit_seconds: length of stream each fit uses [s]; the first fit is made as soon
+        as that much has arrived.
+    :param update_seconds: time between later fits [s].
+    :param fit_highpass_hz: high-pass applied before a fit [Hz].
+    :param min_hz: lowest resonance frequency equalised [Hz].
+    :param max_fraction: highest resonance frequency equalised, as a fraction of the
+        sample rate [1].
+    :param max_damping: largest damping ratio of a pole pair taken for a resonance [1].
+    :param min_peak_db: least height of its AR spectral peak over the spectrum's
+        median [dB].
+    :param passes: fits per update (each on the stream equalised by the previous) [1].
+    :param target_damping: 0 cancels the modes; a positive damping ratio instead moves
+        each mode's poles to it (bounded noise gain, the ringing damped) [1].
+    :param max_noise_rise: largest rise of the stream's robust spread (its noise) the
+        inverse may cause before it is made gentler (poles moved to 0.1, 0.2, 0.35, 0.5
+        damping instead of cancelled) [1].
+    :param residual_db: a resonance peak left this high after equalisation marks the
+        chain as not undone [dB].
+    """
+
+    enabled: bool = False
+    order: int = 10
+    fit_seconds: float = 0.25
+    update_seconds: float = 1.0
+    fit_highpass_hz: float = 500.0
+    min_hz: float = 800.0
+    max_fraction: float = 0.45
+    max_damping: float = 0.2
+    min_peak_db: float = 12.0
+    passes: int = 3
+    residual_db: float = 15.0
+    target_damping: float = 0.0
+    max_noise_rise: float = 2.0
+
+
+@dataclass(frozen=True)
+class ChainMode:
+    """
+    A resonance the equaliser found.
+
+    :param frequency: natural frequency [Hz].
+    :param damping: damping ratio [1].
+    :param peak_db: height of its AR spectral peak over the spectrum's median [dB].
+    """
+
+    frequency: float
+    damping: float
+    peak_db: float
+
+
+def ar_burg(x: npt.ArrayLike, order: int) -> npt.NDArray[np.float64]:
+    """
+    Fit an autoregressive model by Burg's method.
+
+    :param x: samples [any unit], more than ``order``.
+    :param order: model order [1], positive.
+    :returns: prediction-error filter ``a`` (``a[0] = 1``), ``order + 1`` coefficients.
+    :raises ValueError: on too few samples or a bad order.
+    """
+    x = np.asarray(x, dtype=np.float64)
+    if order < 1:
+        raise ValueError(f'AR order must be positive, got {order!r}')
+    if x.ndim != 1 or x.size <= 2 * order:
+        raise ValueError(f'need a 1-D signal of more than {2 * order} samples, got {x.shape}')
+    return kernels.burg(np.ascontiguousarray(x), int(order))
+
+
+def ar_spectrum_db(a: npt.ArrayLike, fs: float, freqs: npt.ArrayLike
+                   ) -> npt.NDArray[np.float64]:
+    """
+    Spectrum ``1 / |A(f)|^2`` of an AR model at given frequencies, in dB.
+
+    :param a: prediction-error filter.
+    :param fs: sample rate [Hz].
+    :param freqs: frequencies [Hz].
+    :returns: ``-20 log10 |A|`` at each frequency [dB].
+    """
+    a = np.asarray(a, dtype=np.float64)
+    z = np.exp(-2j * np.pi * np.asarray(freqs, dtype=float) / fs)
+    h = np.polyval(a[::-1], z)
+    return -20.0 * np.log10(np.maximum(np.abs(h), 1e-300))
+
+
+def resonances(a: npt.ArrayLike, fs: float, settings: EqualiserSettings
+               ) -> list[tuple[ChainMode, complex]]:
+    """
+    Find the pole pairs of an AR model that are resonances of the chain.
+
+    :param a: prediction-error filter.
+    :param fs: sample rate [Hz].
+    :param settings: the selection thresholds.
+    :returns: ``(mode, pole)`` for each kept pair (the pole in the upper half plane).
+    """
+    a = np.asarray(a, dtype=np.float64)
+    # the spectrum on 1025 frequencies from 0 to fs/2, by one FFT
+    spectrum = -20.0 * np.log10(np.maximum(np.abs(np.fft.rfft(a, 2048)), 1e-300))
+    median = float(np.median(spectrum))
+    kept = []
+    for p in np.roots(a):
+        if p.imag <= 0.0 or abs(p) >= 1.0:
+            continue
+        s = complex(np.log(p)) * fs
+        wn = abs(s)
+        zeta = -s.real / wn
+        f_n = wn / (2.0 * math.pi)
+        f_d = abs(s.imag) / (2.0 * math.pi)
+        if not (settings.min_hz <= f_d <= settings.max_fraction * fs):
+            continue
+        if zeta >= settings.max_damping:
+            continue
+        peak = float(ar_spectrum_db(a, fs, [f_d])[0]) - median
+        if peak < settings.min_peak_db:
+            continue
+        kept.append((ChainMode(f_n, zeta, peak), complex(p)))
+    return kept
+
+
+def inverse_fir(poles: list[complex]) -> npt.NDArray[np.float64]:
+    """
+    FIR that cancels pole pairs, scaled to unit gain at zero frequency.
+
+    :param poles: one pole of each conjugate pair, inside the unit circle.
+    :returns: taps, ``2 len(poles) + 1`` of them (``[1.0]`` for none).
+    """
+    taps = np.ones(1)
+    for p in poles:
+        taps = np.convolve(taps, [1.0, -2.0 * p.real, abs(p) ** 2])
+    return taps / taps.sum()
+
+
+def noise_gain(taps: npt.ArrayLike) -> float:
+    """
+    White-noise gain of a unit-DC-gain FIR: ``sqrt(sum(h^2)) / |sum(h)|`` [1].
+
+    :param taps: FIR taps.
+    :returns: the gain; 1 for the identity.
+    """
+    h = np.asarray(taps, dtype=np.float64)
+    return float(math.sqrt(float(np.dot(h, h))) / max(abs(float(h.sum())), 1e-300))
+
+
+class BlindEqualiser:
+    """
+    Streaming blind inverse of the chain's resonances (see the module docstring).
+
+    The first ``fit_seconds`` of a stream are held back until the first fit, so they
+    too are equalised; after that the output follows the input sample for sample.
+    Refits happen at fixed sample counts, so the output does not depend on how the
+    stream was cut into frames.
+
+    :param fs: sample rate [Hz].
+    :param settings: tuning.
+    """
+
+    def __init__(self, fs: float, settings: EqualiserSettings | None = None) -> None:
+        if not (fs > 0.0 and math.isfinite(fs)):
+            raise ValueError(f'sample rate must be a positive number of Hz, got {fs!r}')
+        self.fs = float(fs)
+        self.settings = settings or EqualiserSettings()
+        s = self.settings
+        self._n_fit = max(int(round(s.fit_seconds * self.fs)), 64 * s.order)
+        self._n_update = max(int(round(s.update_seconds * self.fs)), 1)
+        self._hp = signal.butter(2, s.fit_highpass_hz, 'highpass', fs=self.fs, output='sos')
+        self.modes: tuple[ChainMode, ...] = ()
+        #: height of the strongest resonance peak left after equalisation [dB]
+        self.residual_db = 0.0
+        self.taps = np.ones(1)
+        self.den = np.ones(1)
+        #: damping ratio the modes' poles were moved to (0: cancelled) [1]
+        self.target = 0.0
+        self.fits = 0
+        self.reset()
+
+    def reset(self) -> None:
+        """Break the stream (a gap): the filter starts afresh; the modes found are kept."""
+        self._hist = np.zeros(0)       # the latest input samples, for the next fit
+        self._zi = np.zeros(0)         # the filter's state
+        self._x_last = np.zeros(0)     # its latest inputs and outputs
+        self._y_last = np.zeros(0)
+        self._held: list[npt.NDArray[np.float64]] = []
+        self._primed = self.fits > 0 or not self.settings.enabled
+        # samples until the next fit: the first as soon as a fit's worth has arrived
+        self._countdown = self._n_update if self._primed else self._n_fit
+
+    @property
+    def noise_gain(self) -> float:
+        """White-noise gain of the current inverse relative to its DC gain [1]."""
+        if self.den.size == 1:
+            return noise_gain(self.taps)
+        h = signal.lfilter(self.taps, self.den, np.r_[1.0, np.zeros(int(0.01 * self.fs))])
+        return noise_gain(h)
+
+    @property
+    def undone(self) -> bool:
+        """Whether no resonance is left after equalisation [bool]."""
+        return self.residual_db < self.settings.residual_db
+
+    def process(self, x: npt.ArrayLike) -> npt.NDArray[np.float64]:
+        """
+        Equalise the next samples.
+
+        :param x: sensor acceleration [m/s^2], consecutive with the previous call.
+        :returns: equalised acceleration [m/s^2]: as many samples as given, except while
+            the first fit waits for its data (then none, and all of them once it is made).
+        """
+        x = np.asarray(x, dtype=np.float64)
+        if not self.settings.enabled:
+            return x.copy()
+        out = []
+        while x.size:
+            take = min(x.size, self._countdown)
+            part, x = x[:take], x[take:]
+            self._hist = np.concatenate([self._hist, part])[-self._n_fit:]
+            self._countdown -= take
+            if self._primed:
+                out.append(self._apply(part))
+            else:
+                self._held.append(part)
+            if self._countdown == 0:
+                self._countdown = self._n_update
+                if self._hist.size >= self._n_fit:
+                    self._fit()
+                if not self._primed:
+                    self._primed = True
+                    out.append(self._apply(np.concatenate(self._held)))
+                    self._held = []
+        return np.concatenate(out) if out else np.zeros(0)
+
+    def _apply(self, x: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
+        if self.taps.size == 1 and self.den.size == 1:
+            out = x * (self.taps[0] / self.den[0])
+        else:
+            if self._zi.size != max(self.taps.size, self.den.size) - 1:
+                # a new filter: its state from the last inputs and outputs (no transient)
+                self._zi = signal.lfiltic(self.taps, self.den, self._y_last[::-1],
+                                          self._x_last[::-1])
+            out, self._zi = signal.lfilter(self.taps, self.den, x, zi=self._zi)
+        self._x_last = np.concatenate([self._x_last, x])[-8 * len(self.modes) - 8:]
+        self._y_last = np.concatenate([self._y_last, out])[-8 * len(self.modes) - 8:]
+        return out
+
+    def _fit(self) -> None:
+        s = self.settings
+        y = signal.sosfilt(self._hp, self._hist)
+        y = y[int(0.005 * self.fs):]  # the filter's start-up transient
+        poles: list[complex] = []
+        modes: list[ChainMode] = []
+        residual = 0.0
+        y0 = y
+        for k in range(s.passes + 1):
+            if not np.any(y):
+                break
+            a = ar_burg(y, s.order)
+            found = resonances(a, self.fs, s)
+            if k == s.passes or not found:
+                residual = max([m.peak_db for m, _ in found], default=0.0)
+                break
+            for mode, pole in found:
+                modes.append(mode)
+                poles.append(pole)
+            y = signal.lfilter(inverse_fir([p for _, p in found]), [1.0], y)
+        self.modes = tuple(sorted(modes, key=lambda m: m.frequency))
+        self.residual_db = residual
+        # the full inverse unless it raises the stream's robust spread (noise, between the
+        # impacts) by more than max_noise_rise: then the poles are moved to the least
+        # damping that keeps it (a noisy stream gets a gentler inverse)
+        spread = _mad(y0)
+        num = inverse_fir(poles)
+        den = np.ones(1)
+        for z_t in (s.target_damping,) + tuple(z for z in _TARGETS if z > s.target_damping):
+            den = self._targets(modes, z_t)
+            if not modes or _mad(signal.lfilter(num, den, y0)) <= s.max_noise_rise * spread:
+                break
+        self.target = z_t if modes else 0.0
+        self.taps, self.den = num, den
+        self._zi = np.zeros(0)  # rebuilt from the last samples by _apply
+        self.fits += 1
+
+    def _targets(self, modes: list[ChainMode], z_t: float) -> npt.NDArray[np.float64]:
+        """Denominator placing each mode's poles at damping ``z_t`` (0: none)."""
+        if z_t <= 0.0:
+            return np.ones(1)
+        targets = []
+        for m in modes:
+            w = 2.0 * math.pi * m.frequency
+            targets.append(complex(np.exp(complex(-z_t * w, w * math.sqrt(1.0 - z_t ** 2))
+                                          / self.fs)))
+        return inverse_fir(targets)
+
+
+#: damping ratios tried, in order, when the full inverse raises the noise too much [1]
+_TARGETS = (0.1, 0.2, 0.35, 0.5)
+
+
+def _mad(x: npt.NDArray[np.float64]) -> float:
+    """Median absolute deviation from the median."""
+    return float(np.median(np.abs(x - np.median(x))))
+
+
+class StreamResampler:
+    """
+    Streaming rational resampler (polyphase FIR), its delay compensated.
+
+    Output sample ``k`` is the band-limited input at time ``k / fs_out`` from the first
+    input sample; an output is given once the input reaches past it by the filter's
+    half length.
+
+    :param fs_in: input rate [Hz].
+    :param fs_out: output rate [Hz].
+    :param half_taps: filter half length in input samples at the lower of the two rates [1].
+    """
+
+    def __init__(self, fs_in: float, fs_out: float, half_taps: int = 16) -> None:
+        if not (fs_in > 0.0 and fs_out > 0.0 and math.isfinite(fs_in) and math.isfinite(fs_out)):
+            raise ValueError(f'rates must be positive numbers of Hz, got {fs_in!r}, {fs_out!r}')
+        ratio = Fraction(fs_out / fs_in).limit_denominator(1000)
+        self.up, self.down = ratio.numerator, ratio.denominator
+        self.fs_in, self.fs_out = float(fs_in), float(fs_in) * self.up / self.down
+        self.identity = self.up == self.down
+        if not self.identity:
+            m = max(self.up, self.down)
+            n = 2 * half_taps * m + 1
+            # cut-off just under the lower Nyquist frequency (as a fraction of up * fs_in / 2)
+            self.taps = self.up * signal.firwin(n, 0.9 / m, window=('kaiser', 8.0))
+            self._half = (n - 1) // 2        # delay at the up-sampled rate
+        self.reset()
+
+    def reset(self) -> None:
+        """Start a new stream."""
+        self._buf = np.zeros(0)   # input samples from index _buf0
+        self._buf0 = 0
+        self._next = 0            # next output index
+
+    def process(self, x: npt.ArrayLike) -> npt.NDArray[np.float64]:
+        """
+        Resample the next input samples.
+
+        :param x: samples [any unit], consecutive with the previous call.
+        :returns: the outputs they complete.
+        """
+        x = np.asarray(x, dtype=np.float64)
+        if self.identity:
+            return x.copy()
+        self._buf = np.concatenate([self._buf, x])
+        up, down, h = self.up, self.down, self._half
+        n_in = self._buf0 + self._buf.size
+        # output k is at up-sampled index k down; it needs inputs up to (k down + h) / up
+        last = (n_in * up - 1 - h) // down
+        if last < self._next:
+            return np.zeros(0)
+        out = kernels.resample(self._buf, self._buf0, self.taps, up, down, h, self._next,
+                               last + 1)
+        self._next = last + 1
+        # keep the inputs the next output still needs
+        keep_from = max(((self._next * down + h) - (self.taps.size - 1)) // up - 1, 0)
+        if keep_from > self._buf0:
+            self._buf = self._buf[keep_from - self._buf0:]
+            self._buf0 = keep_from
+        return out

@@ -1,0 +1,216 @@
+# Copyright 2026 spall_estimator maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+The measurement chain of a real machine, between the outer ring and the data.
+
+- **Structural modes** (housing, mount): a cascade of stages, each
+  ``(1 - g) + g T(s)`` with ``T(s) = (2 zeta w s + w^2) / (s^2 + 2 zeta w s + w^2)`` the
+  base-excitation transmissibility of a single mode and ``g`` its participation (1: the
+  whole signal passes through the mode). They act on the analogue signal, before the
+  DAQ's anti-aliasing (the simulator applies them at its oversampled cell rate).
+- **Machine tones**: harmonics of the shaft speed and of a gear mesh (teeth times the
+  shaft speed), phase-continuous through speed changes.
+- **Cage slip**: the cage's speed differs from its kinematic value by a random factor
+  that changes every ball-pass period (a standard deviation of ``slip``), so the
+  passages are spaced randomly by that fraction of the period; the tachometer does not
+  see it.
+- **Speed drift**: a slow random (Ornstein-Uhlenbeck) change of the shaft speed, of
+  relative standard deviation ``speed_drift`` and correlation time ``drift_seconds``;
+  the tachometer (the frames' shaft speed, ``/joint_states``) follows it.
+- White noise and an offset, added last.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+import math
+
+import numpy as np
+import numpy.typing as npt
+from scipy import signal
+
+
+@dataclass(frozen=True)
+class Mode:
+    """
+    One structural mode of the chain.
+
+    :param frequency: natural frequency [Hz].
+    :param damping: damping ratio [1], in (0, 1].
+    :param gain: participation [1], in (0, 1]: the share of the signal that passes
+        through the mode.
+    """
+
+    frequency: float
+    damping: float = 0.05
+    gain: float = 1.0
+
+    def __post_init__(self) -> None:
+        """Reject a mode that is not physical."""
+        if not (math.isfinite(self.frequency) and self.frequency > 0.0):
+            raise ValueError(f'mode frequency must be a positive number of Hz, got '
+                             f'{self.frequency!r}')
+        if not (math.isfinite(self.damping) and 0.0 < self.damping <= 1.0):
+            raise ValueError(f'mode damping ratio must lie in (0, 1], got {self.damping!r}')
+        if not (math.isfinite(self.gain) and 0.0 < self.gain <= 1.0):
+            raise ValueError(f'mode gain must lie in (0, 1], got {self.gain!r}')
+
+
+def modes_from_lists(frequencies, dampings, gains) -> tuple[Mode, ...]:
+    """
+    Modes from parallel lists, as the parameters give them.
+
+    :param frequencies: natural frequencies [Hz].
+    :param dampings: damping ratios [1]: one per mode, or a single one for all.
+    :param gains: participations [1]: one per mode, a single one for all, or none (1).
+    :returns: the modes.
+    :raises ValueError: if the lists do not match.
+    """
+    f = [float(v) for v in frequencies]
+    d = [float(v) for v in dampings] or [0.05]
+    g = [float(v) for v in gains] or [1.0]
+    for name, values in (('damping', d), ('gain', g)):
+        if len(values) not in (1, len(f)):
+            raise ValueError(f'sensor.modes: {len(values)} {name} values for {len(f)} '
+                             'frequencies (give one per mode, or one for all)')
+    return tuple(Mode(fi, d[i if len(d) > 1 else 0], g[i if len(g) > 1 else 0])
+                 for i, fi in enumerate(f))
+
+
+class ModeFilter:
+    """
+    One mode's stage ``(1 - g) + g T(z)``, streaming, bilinear prewarped at the mode.
+
+    :param fs: rate it acts at [Hz].
+    :param mode: the mode; its frequency below fs/2.
+    """
+
+    def __init__(self, fs: float, mode: Mode) -> None:
+        if not 0.0 < mode.frequency < fs / 2.0:
+            raise ValueError(f'mode {mode.frequency:g} Hz must lie in (0, {fs / 2:g} Hz)')
+        w = 2.0 * math.pi * mode.frequency
+        wd = 2.0 * fs * math.tan(w / (2.0 * fs))
+        z = mode.damping
+        num = [(1.0 - mode.gain), 2.0 * z * wd, wd * wd]
+        b, a = signal.bilinear(num, [1.0, 2.0 * z * wd, wd * wd], fs=fs)
+        self.b, self.a = b, a
+        self._zi = np.zeros(2)
+
+    def process(self, x: npt.ArrayLike) -> npt.NDArray[np.float64]:
+        """
+        Filter the next block.
+
+        :param x: input acceleration [m/s^2].
+        :returns: output acceleration [m/s^2].
+        """
+        y, self._zi = signal.lfilter(self.b, self.a, np.asarray(x, dtype=float), zi=self._zi)
+        return y
+
+
+class Tones:
+    """
+    Shaft and gear-mesh harmonics, phase-continuous when the speed changes.
+
+    :param shaft_amplitudes: amplitude of the shaft's 1st, 2nd, ... harmonic [m/s^2].
+    :param gear_teeth: teeth of the gear on the shaft (mesh frequency = teeth x shaft
+        speed) [1]; 0 for no gear.
+    :param gear_amplitudes: amplitude of the mesh's 1st, 2nd, ... harmonic [m/s^2].
+    """
+
+    def __init__(self, shaft_amplitudes=(), gear_teeth: int = 0, gear_amplitudes=()) -> None:
+        orders = [(k + 1.0, a) for k, a in enumerate(shaft_amplitudes) if a]
+        if gear_teeth > 0:
+            orders += [(gear_teeth * (k + 1.0), a) for k, a in enumerate(gear_amplitudes) if a]
+        self.orders = np.array([o for o, _ in orders])
+        self.amplitudes = np.array([a for _, a in orders])
+        # fixed, distinct starting phases (deterministic)
+        self._phase0 = 2.0 * math.pi * ((np.arange(self.orders.size) * 0.618034) % 1.0)
+        self._rev = 0.0  # shaft angle [rev]
+
+    @property
+    def active(self) -> bool:
+        """Whether any tone is configured [bool]."""
+        return bool(self.orders.size)
+
+    def process(self, n: int, fs: float, shaft_hz: float) -> npt.NDArray[np.float64]:
+        """
+        Compute the next ``n`` samples of the tones.
+
+        :param n: samples.
+        :param fs: sample rate [Hz].
+        :param shaft_hz: shaft speed during them [Hz].
+        :returns: acceleration [m/s^2].
+        """
+        rev = self._rev + shaft_hz / fs * np.arange(n)
+        self._rev += shaft_hz / fs * n
+        ang = 2.0 * math.pi * np.outer(rev, self.orders) + self._phase0
+        return np.sin(ang) @ self.amplitudes
+
+
+class SpeedSchedule:
+    """
+    The cage's slip and the shaft's drift, as speed factors over stream time.
+
+    :param ball_pass_hz: ball-pass frequency of the outer race at the nominal speed [Hz].
+    :param slip: std of the cage speed's random factor per ball-pass period [1].
+    :param speed_drift: relative std of the shaft speed's slow drift [1].
+    :param drift_seconds: correlation time of the drift [s].
+    :param seed: seed of its random numbers.
+    """
+
+    def __init__(self, ball_pass_hz: float, slip: float = 0.0, speed_drift: float = 0.0,
+                 drift_seconds: float = 2.0, seed: int = 0) -> None:
+        self.period = 1.0 / ball_pass_hz
+        self.slip = float(slip)
+        self.speed_drift = float(speed_drift)
+        self.drift_seconds = float(drift_seconds)
+        self._rng = np.random.default_rng([seed, 0x51])
+        self._drift = 0.0
+        self._slip_factor = 1.0
+        self._next_boundary = 0.0
+
+    @property
+    def active(self) -> bool:
+        """Whether the speed varies at all [bool]."""
+        return self.slip > 0.0 or self.speed_drift > 0.0
+
+    def next_change(self, t: float) -> float:
+        """
+        Stream time of the next change of the factors after ``t`` [s].
+
+        :param t: now [s].
+        :returns: the time [s].
+        """
+        return self._next_boundary if self._next_boundary > t else t + self.period
+
+    def advance(self, t: float) -> tuple[float, float]:
+        """
+        Give the factors from time ``t`` on, drawing new ones at a period boundary.
+
+        :param t: now [s].
+        :returns: ``(shaft factor, cage factor)`` [1]: the shaft speed is the nominal
+            one times the first; the cage turns at the shaft's kinematic cage speed
+            times the second.
+        """
+        if t >= self._next_boundary - 1e-12:
+            if self.speed_drift > 0.0:
+                # exact Ornstein-Uhlenbeck update over one period
+                r = math.exp(-self.period / self.drift_seconds)
+                self._drift = r * self._drift + self.speed_drift * math.sqrt(1.0 - r * r) \
+                    * float(self._rng.normal())
+            if self.slip > 0.0:
+                self._slip_factor = 1.0 + self.slip * float(self._rng.normal())
+            self._next_boundary = (math.floor(t / self.period + 1e-9) + 1.0) * self.period
+        return 1.0 + self._drift, self._slip_factor

@@ -1,0 +1,172 @@
+# Copyright 2026 spall_estimator maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""The measurement chain (simulation) and its blind equaliser (detection), issue 12."""
+
+import math
+
+import numpy as np
+from numpy.testing import assert_allclose
+import pytest
+from spall_estimator.detection.equaliser import ar_burg, BlindEqualiser, resonances
+from spall_estimator.detection.equaliser import EqualiserSettings, StreamResampler
+from spall_estimator.estimation.estimator import FLAG_CHAIN, SpallEstimator, timing_model
+from spall_estimator.physics.bearing import Bearing
+from spall_estimator.simulation.chain import Mode, ModeFilter, SpeedSchedule, Tones
+from spall_estimator.simulation.phenomenological import passage_signal
+from spall_estimator.simulation.sensor import SensorOptions
+from spall_estimator.simulation.simulator import BearingSimulator
+
+B = Bearing()
+F = B.inner_mass * B.gravity
+FS = 51200.0
+
+
+ON = EqualiserSettings(enabled=True)
+
+
+def feed(x, fs, hz=20.0, speeds=None):
+    est = SpallEstimator(B, fs, F, window_passes=10_000, equaliser=ON)
+    for j, k in enumerate(range(0, x.size - 1023, 1024)):
+        est.process(x[k:k + 1024], k / fs, hz if speeds is None else speeds[j])
+    return est.estimate()
+
+
+def test_burg_recovers_an_ar2_process():
+    # x[n] = 2 r cos(theta) x[n-1] - r^2 x[n-2] + e[n]: the analytic poles r exp(+-j theta)
+    r, theta = 0.98, 2 * math.pi * 5000.0 / FS
+    e = np.random.default_rng(0).normal(size=200_000)
+    from scipy.signal import lfilter
+    x = lfilter([1.0], [1.0, -2 * r * math.cos(theta), r * r], e)
+    assert_allclose(ar_burg(x, 2), [1.0, -2 * r * math.cos(theta), r * r], atol=0.01)
+
+
+def test_equaliser_recovers_a_known_mode_and_undoes_it():
+    # an impulse train (impacts) through a 5 kHz mode of damping 0.03: the equaliser finds
+    # the mode from the stream alone and its output is the impulse train again
+    n = int(0.5 * FS)
+    x = np.zeros(n)
+    x[200::700] = -1.0
+    y = ModeFilter(FS, Mode(5000.0, 0.03)).process(x)
+    eq = BlindEqualiser(FS, EqualiserSettings(enabled=True, fit_seconds=0.25))
+    out = np.concatenate([eq.process(y[k:k + 1000]) for k in range(0, n, 1000)])
+    assert out.size == n
+    assert len(eq.modes) >= 1
+    strongest = max(eq.modes, key=lambda m: m.peak_db)
+    assert_allclose(strongest.frequency, 5000.0, rtol=0.02)
+    assert_allclose(strongest.damping, 0.03, atol=0.015)
+    # the ringing is gone: 0.2-1 ms after each impact the raw signal still rings at
+    # several percent of the impact, the equalised one at a small fraction of that
+    tail = np.concatenate([np.arange(k + 10, k + 50) for k in range(200 + 700 * 20, n - 60, 700)])
+    assert np.abs(out[tail]).max() < 0.2 * np.abs(y[tail]).max()
+
+
+def test_equaliser_output_does_not_depend_on_frame_cuts():
+    x = BearingSimulator(B, 2e-3, 20.0, F, sensor=SensorOptions(modes=(Mode(5000.0, 0.05),))
+                         ).read(int(0.6 * FS))
+    a, b = BlindEqualiser(FS, ON), BlindEqualiser(FS, ON)
+    out_a = np.concatenate([a.process(x[k:k + 1024]) for k in range(0, x.size, 1024)])
+    out_b = np.concatenate([b.process(x[k:k + 777]) for k in range(0, x.size, 777)])
+    assert_allclose(out_a, out_b, atol=1e-9)
+
+
+def test_flat_stream_finds_no_resonance():
+    x = BearingSimulator(B, 2e-3, 20.0, F).read(int(0.5 * FS))
+    from scipy import signal
+    y = signal.sosfilt(signal.butter(2, 500.0, 'highpass', fs=FS, output='sos'), x)
+    assert resonances(ar_burg(y[500:], 10), FS, EqualiserSettings()) == []
+
+
+@pytest.mark.parametrize('fs_in', [25600.0, 102400.0, 20000.0])
+def test_resampler_is_band_limited_and_exactly_timed(fs_in):
+    r = StreamResampler(fs_in, 51200.0)
+    t = np.arange(int(0.05 * fs_in)) / fs_in
+    x = np.sin(2 * np.pi * 3000.0 * t)
+    out = np.concatenate([r.process(x[k:k + 333]) for k in range(0, x.size, 333)])
+    tk = np.arange(out.size) / r.fs_out
+    assert_allclose(out[100:], np.sin(2 * np.pi * 3000.0 * tk[100:]), atol=1e-3)
+
+
+@pytest.mark.parametrize('modes', [(Mode(5000.0, 0.05),),
+                                   (Mode(3000.0, 0.05), Mode(9000.0, 0.05))],
+                         ids=['housing_5k', 'two_modes'])
+def test_resonant_housing_estimates_a_2mm_spall(modes):
+    # without the equaliser the 5 kHz housing gave no estimate (-75%, below the bound)
+    x = BearingSimulator(B, 2e-3, 20.0, F, sensor=SensorOptions(modes=modes)).read(int(1.5 * FS))
+    e = feed(x, FS)
+    assert e.n_passes >= 60
+    assert_allclose(e.width, 2e-3, rtol=0.05)
+    assert FLAG_CHAIN not in e.flags
+
+
+def test_a_25600_hz_daq_through_a_housing():
+    fs = 25600.0
+    x = BearingSimulator(B, 2e-3, 20.0, F, sample_rate=fs,
+                         sensor=SensorOptions(modes=(Mode(5000.0, 0.05),))).read(int(1.5 * fs))
+    e = feed(x, fs)
+    assert_allclose(e.width, 2e-3, rtol=0.05)
+    assert 'low_sample_rate' not in e.flags
+
+
+def test_a_chain_that_cannot_be_undone_is_flagged():
+    # a heavily damped 2 kHz mode low-passes the impacts: nothing rings to identify, the
+    # impacts reach the detector smeared (sharpness about 0.4) and the width would be
+    # about 30% low; the estimate says so
+    tm = timing_model(B, 20.0, F)
+    tad = float(np.interp(2e-3, tm.widths, tm.tti_ad))
+    x, _ = passage_signal(FS, 2.0, 1.0 / B.ball_pass_frequency_outer(20.0), tad,
+                          modes=(Mode(2000.0, 0.2),))
+    e = feed(x, FS)
+    assert FLAG_CHAIN in e.flags
+    clean, _ = passage_signal(FS, 2.0, 1.0 / B.ball_pass_frequency_outer(20.0), tad)
+    e = feed(clean, FS)
+    assert FLAG_CHAIN not in e.flags
+    assert_allclose(e.width, 2e-3, rtol=0.02)
+
+
+def test_phenomenological_source_through_a_housing():
+    # a source the equaliser was not tuned on: known A-to-D time, 1% slip, 5 kHz housing
+    tm = timing_model(B, 20.0, F)
+    tad = float(np.interp(3e-3, tm.widths, tm.tti_ad))
+    x, _ = passage_signal(FS, 2.0, 1.0 / B.ball_pass_frequency_outer(20.0), tad, slip=0.01,
+                          modes=(Mode(5000.0, 0.05),))
+    assert_allclose(feed(x, FS).width, 3e-3, rtol=0.03)
+
+
+def test_slip_spaces_passages_randomly_and_drift_moves_the_tachometer():
+    sched = SpeedSchedule(100.0, slip=0.02, speed_drift=0.03, drift_seconds=0.5, seed=1)
+    shaft, cage = zip(*[sched.advance(k * 0.01) for k in range(20000)])
+    assert_allclose(np.std(cage), 0.02, rtol=0.05)
+    assert_allclose(np.std(shaft), 0.03, rtol=0.25)
+    sim = BearingSimulator(B, 2e-3, 20.0, F, sensor=SensorOptions(slip=0.02, speed_drift=0.02))
+    speeds = [f.shaft_hz for f in sim.frames(1024, 30)]
+    assert np.std(speeds) > 0.0 and abs(np.mean(speeds) / 20.0 - 1.0) < 0.05
+
+
+def test_tones_are_the_configured_harmonics():
+    tones = Tones((1.0,), gear_teeth=10, gear_amplitudes=(0.5,))
+    x = tones.process(51200, FS, 20.0)
+    spec = np.abs(np.fft.rfft(x)) * 2 / x.size
+    assert_allclose(spec[20], 1.0, rtol=1e-3)
+    assert_allclose(spec[200], 0.5, rtol=1e-3)
+    assert_allclose(np.sum(spec > 0.01), 2)
+
+
+def test_bad_chain_settings_are_refused():
+    with pytest.raises(ValueError, match='damping'):
+        Mode(5000.0, 0.0)
+    with pytest.raises(ValueError, match='gain'):
+        Mode(5000.0, 0.05, 1.5)
+    with pytest.raises(ValueError, match='slip'):
+        SensorOptions(slip=0.5)
