@@ -213,6 +213,10 @@ ESTIMATOR_PARAMS: tuple[ParamSpec, ...] = (
               'kHz (a magnet mount) 0.55 keeps the impacts of spalls near the lower bound, '
               'at the cost of recognising fewer spalls below it.', minimum=0.0, maximum=1.0,
               read_only=True),
+    ParamSpec('detector.equalise', bool, "Undo the measurement chain's resonances (a "
+              'housing or mount ringing at 2-20 kHz) by the blind modal equaliser before '
+              'timing A and D; off by default (on a flat sensor it may take the rings\' own '
+              'modes for the chain\'s).', read_only=True),
     ParamSpec('hardware_id', str, 'Identifier of the monitored bearing.', read_only=True),
     ParamSpec('qos.reliability', str, "Reliability of the accel subscription: 'reliable' "
               "or 'best_effort'.", choices=('reliable', 'best_effort'), read_only=True),
@@ -226,5 +230,6 @@ ESTIMATOR_DEFAULTS = {'sample_rate': 51200.0, 'speed.source': 'joint_states',
                       'window.passes': 100, 'window.seconds': 0.0,
                       'health.warn_width': 0.001,
                       'health.error_width': 0.003, 'detector.impact_sharpness': 0.7,
+                      'detector.equalise': False,
                       'hardware_id': 'bearing',
                       'qos.reliability': 'reliable'}

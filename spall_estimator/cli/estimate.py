@@ -30,6 +30,7 @@ import numpy as np
 
 from spall_estimator.cli.common import add_config_argument, operating_point
 from spall_estimator.detection.detector import DetectorSettings
+from spall_estimator.detection.equaliser import EqualiserSettings
 from spall_estimator.errors import BagError, ConfigError
 from spall_estimator.estimation.estimator import DEFAULT_METHOD, ESTIMATOR_METHODS
 from spall_estimator.estimation.estimator import SpallEstimator
@@ -60,6 +61,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--impact-sharpness', type=float, default=default, metavar='R',
                         help=f'least sharpness of an impact, 0-1 (default {default:g}; '
                         '0.55 for a sensor resonating at 6-8 kHz)')
+    parser.add_argument('--equalise', action='store_true',
+                        help="undo the measurement chain's resonances (housing, mount) by the "
+                        'blind modal equaliser before timing A and D (off by default)')
     parser.add_argument('--json', action='store_true', help='print one JSON object')
 
 
@@ -134,7 +138,8 @@ def run(args: argparse.Namespace) -> int:
             window = args.window if args.window > 0 else 10 ** 7
             est = SpallEstimator(config.bearing, rate, load, method=args.method,
                                  window_passes=window, window_seconds=args.window_seconds,
-                                 settings=DetectorSettings(impact_sharpness=sharpness))
+                                 settings=DetectorSettings(impact_sharpness=sharpness),
+                                 equaliser=EqualiserSettings(enabled=args.equalise))
             feeder = _Feeder(est)
         if item.sample_rate != rate:
             bad += 1

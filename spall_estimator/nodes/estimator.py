@@ -38,6 +38,7 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from spall_estimator.config import bearing_from_parameters
 from spall_estimator.detection.detector import DetectorSettings
+from spall_estimator.detection.equaliser import EqualiserSettings
 from spall_estimator.errors import FrameError
 from spall_estimator.estimation.estimator import FLAG_BELOW_BOUND, SpallEstimator
 from spall_estimator.nodes.common import check_update, declare_bearing_node, decode_message
@@ -65,7 +66,8 @@ class SpallEstimatorNode(Node):
         self.core = SpallEstimator(
             self.bearing, c['sample_rate'], c['radial_load'], method=c['method'],
             window_passes=c['window.passes'], window_seconds=c['window.seconds'],
-            settings=DetectorSettings(impact_sharpness=c['detector.impact_sharpness']))
+            settings=DetectorSettings(impact_sharpness=c['detector.impact_sharpness']),
+            equaliser=EqualiserSettings(enabled=c['detector.equalise']))
         self.add_on_set_parameters_callback(self._on_set)
         rel = (ReliabilityPolicy.RELIABLE if c['qos.reliability'] == 'reliable'
                else ReliabilityPolicy.BEST_EFFORT)
@@ -282,6 +284,8 @@ class SpallEstimatorNode(Node):
             ('Method', e.method),
             ('Flags', ' '.join(flags)),
             ('Radial load (N)', f"{self.cfg['radial_load']:g}"),
+            ('Chain modes (Hz)', ' '.join(f'{m.frequency:.0f}' for m in e.chain_modes)),
+            ('Impact sharpness', f'{e.sharpness:.2f}' if math.isfinite(e.sharpness) else ''),
         ])
         return st
 
