@@ -32,6 +32,10 @@ from typing import Union
 Number = Union[int, float]
 
 
+class FloatArray(list):
+    """Kind of a parameter that is a list of doubles (a ROS double array)."""
+
+
 @dataclass(frozen=True)
 class ParamSpec:
     """
@@ -63,6 +67,11 @@ class ParamSpec:
         """
         if self.choices:
             return 'one of ' + ', '.join(self.choices)
+        if self.kind is FloatArray:
+            lo = '(' if self.exclusive_minimum else '['
+            lo_v = '-inf' if self.minimum is None else f'{self.minimum:g}'
+            hi_v = 'inf' if self.maximum is None else f'{self.maximum:g}'
+            return f'a list of doubles, each in {lo}{lo_v}, {hi_v}]'
         if self.kind in (int, float):
             lo = '(' if self.exclusive_minimum else '['
             lo_v = '-inf' if self.minimum is None else f'{self.minimum:g}'
@@ -79,7 +88,18 @@ class ParamSpec:
             the key and the allowed range.
         """
         kind_name = {float: 'a double', int: 'an integer', str: 'a string',
-                     bool: 'a bool', list: 'a list'}[self.kind]
+                     bool: 'a bool', list: 'a list', FloatArray: 'a list of doubles'}[self.kind]
+        if self.kind is FloatArray:
+            if not isinstance(value, (list, tuple)):
+                return (f"parameter '{self.name}' must be a list of doubles, "
+                        f'got {type(value).__name__} {value!r}')
+            element = ParamSpec(f'{self.name}[]', float, self.description, self.minimum,
+                                self.maximum, exclusive_minimum=self.exclusive_minimum)
+            for item in value:
+                problem = element.check(item)
+                if problem is not None:
+                    return problem
+            return None
         if self.kind is float:
             ok_type = isinstance(value, float) and not isinstance(value, bool)
         elif self.kind is int:
@@ -179,6 +199,31 @@ SIMULATOR_PARAMS: tuple[ParamSpec, ...] = (
               '(Sect. 2.3).', choices=('general', 'reduced'), read_only=True),
     ParamSpec('noise.std', float, 'White sensor noise standard deviation [m/s^2].',
               minimum=0.0, maximum=1e4),
+    ParamSpec('sensor.modes.frequencies', FloatArray, 'Natural frequencies of the '
+              'structural modes (housing, mount) between ring and sensor, in cascade [Hz]; '
+              'empty for a flat sensor.', minimum=0.0, maximum=1e6, exclusive_minimum=True,
+              read_only=True),
+    ParamSpec('sensor.modes.dampings', FloatArray, 'Damping ratios of the modes [1]: one '
+              'per mode, or one for all.', minimum=0.0, maximum=1.0, exclusive_minimum=True,
+              read_only=True),
+    ParamSpec('sensor.modes.gains', FloatArray, 'Participation of each mode [1]: the '
+              'share of the signal that passes through it; one per mode, or one for all.',
+              minimum=0.0, maximum=1.0, exclusive_minimum=True, read_only=True),
+    ParamSpec('sensor.shaft_harmonics', FloatArray, "Amplitudes of the shaft speed's 1st, "
+              '2nd, ... harmonic [m/s^2].', minimum=0.0, maximum=1e4, read_only=True),
+    ParamSpec('sensor.gear.teeth', int, 'Teeth of a gear on the shaft (mesh frequency = '
+              'teeth x shaft speed) [1]; 0 for none.', minimum=0, maximum=10000,
+              read_only=True),
+    ParamSpec('sensor.gear.harmonics', FloatArray, "Amplitudes of the gear mesh's 1st, "
+              '2nd, ... harmonic [m/s^2].', minimum=0.0, maximum=1e4, read_only=True),
+    ParamSpec('sensor.slip', float, "Standard deviation of the cage's random speed factor, "
+              'drawn anew each ball-pass period: the passages are spaced randomly by this '
+              'fraction of the period [1].', minimum=0.0, maximum=0.2, read_only=True),
+    ParamSpec('sensor.speed_drift', float, 'Relative standard deviation of a slow random '
+              'drift of the shaft speed, which joint_states follows [1].', minimum=0.0,
+              maximum=0.2, read_only=True),
+    ParamSpec('sensor.drift_seconds', float, 'Correlation time of the speed drift [s].',
+              minimum=0.0, maximum=3600.0, exclusive_minimum=True, read_only=True),
     ParamSpec('seed', int, 'Seed of the noise generator [1].', minimum=0,
               maximum=2 ** 31 - 1, read_only=True),
     ParamSpec('realtime', bool, 'Pace frames to the clock (true) or publish as fast as '
@@ -215,8 +260,7 @@ ESTIMATOR_PARAMS: tuple[ParamSpec, ...] = (
               read_only=True),
     ParamSpec('detector.equalise', bool, "Undo the measurement chain's resonances (a "
               'housing or mount ringing at 2-20 kHz) by the blind modal equaliser before '
-              'timing A and D; off by default (on a flat sensor it may take the rings\' own '
-              'modes for the chain\'s).', read_only=True),
+              'timing A and D (a flat sensor passes unchanged).', read_only=True),
     ParamSpec('hardware_id', str, 'Identifier of the monitored bearing.', read_only=True),
     ParamSpec('qos.reliability', str, "Reliability of the accel subscription: 'reliable' "
               "or 'best_effort'.", choices=('reliable', 'best_effort'), read_only=True),
@@ -224,12 +268,16 @@ ESTIMATOR_PARAMS: tuple[ParamSpec, ...] = (
 
 SIMULATOR_DEFAULTS = {'sample_rate': 51200.0, 'frame_size': 1024, 'spall.width': 0.002,
                       'model': 'general', 'noise.std': 0.0, 'seed': 0, 'realtime': True,
+                      'sensor.modes.frequencies': [], 'sensor.modes.dampings': [0.05],
+                      'sensor.modes.gains': [1.0], 'sensor.shaft_harmonics': [],
+                      'sensor.gear.teeth': 0, 'sensor.gear.harmonics': [], 'sensor.slip': 0.0,
+                      'sensor.speed_drift': 0.0, 'sensor.drift_seconds': 2.0,
                       'hardware_id': 'simulated_bearing'}
 ESTIMATOR_DEFAULTS = {'sample_rate': 51200.0, 'speed.source': 'joint_states',
                       'speed.joint_name': 'shaft', 'method': 'polar-exact',
                       'window.passes': 100, 'window.seconds': 0.0,
                       'health.warn_width': 0.001,
                       'health.error_width': 0.003, 'detector.impact_sharpness': 0.7,
-                      'detector.equalise': False,
+                      'detector.equalise': True,
                       'hardware_id': 'bearing',
                       'qos.reliability': 'reliable'}

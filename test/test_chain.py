@@ -170,3 +170,42 @@ def test_bad_chain_settings_are_refused():
         Mode(5000.0, 0.05, 1.5)
     with pytest.raises(ValueError, match='slip'):
         SensorOptions(slip=0.5)
+
+
+def test_chain_parameters_are_checked_and_built():
+    from spall_estimator.parameters import SIMULATOR_PARAMS
+    from spall_estimator.simulation.sensor import sensor_options
+    spec = {s.name: s for s in SIMULATOR_PARAMS}['sensor.modes.frequencies']
+    assert spec.check([5000.0, 9000.0]) is None
+    assert 'decimal point' in spec.check([5000])
+    assert 'out of range' in spec.check([-1.0])
+    assert 'list of doubles' in spec.check(5000.0)
+    opts = sensor_options({'sensor.modes.frequencies': [3000.0, 9000.0],
+                           'sensor.modes.dampings': [0.02], 'sensor.slip': 0.01})
+    assert opts.modes == (Mode(3000.0, 0.02), Mode(9000.0, 0.02)) and opts.slip == 0.01
+    with pytest.raises(ValueError, match='2 damping values for 3 frequencies'):
+        sensor_options({'sensor.modes.frequencies': [1e3, 2e3, 3e3],
+                        'sensor.modes.dampings': [0.1, 0.2]})
+
+
+def test_simulate_and_estimate_through_a_housing_on_the_command_line(tmp_path):
+    import json
+    import subprocess
+    from conftest import executable
+    cli = str(executable('spall-estimator'))
+    bag = tmp_path / 'housing'
+    result = subprocess.run([cli, 'simulate', '--width', '0.002', '--duration', '1.5', '--out',
+                             str(bag), '--mode', '5000:0.05', '--slip', '0.01', '--quiet'],
+                            capture_output=True, text=True, timeout=300)
+    assert result.returncode == 0, result.stderr
+    out = json.loads(subprocess.run([cli, 'estimate', '--bag', str(bag), '--json'],
+                                    capture_output=True, text=True, timeout=300).stdout)
+    assert_allclose(out['width_m'], 2e-3, rtol=0.05)
+    assert_allclose(min(out['chain_modes_hz'], key=lambda f: abs(f - 5000.0)), 5000.0,
+                    rtol=0.05)
+    assert out['truth']['sensor']['sensor.modes.frequencies'] == [5000.0]
+    bad = subprocess.run([cli, 'simulate', '--width', '0.002', '--duration', '1', '--out',
+                          str(tmp_path / 'bad'), '--mode', '5000:2'],
+                         capture_output=True, text=True, timeout=120)
+    assert bad.returncode == 2 and 'damping ratio must lie in (0, 1]' in bad.stderr
+    assert len(bad.stderr.strip().splitlines()) == 1

@@ -61,9 +61,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--impact-sharpness', type=float, default=default, metavar='R',
                         help=f'least sharpness of an impact, 0-1 (default {default:g}; '
                         '0.55 for a sensor resonating at 6-8 kHz)')
-    parser.add_argument('--equalise', action='store_true',
-                        help="undo the measurement chain's resonances (housing, mount) by the "
-                        'blind modal equaliser before timing A and D (off by default)')
+    parser.add_argument('--no-equalise', action='store_true',
+                        help="do not undo the measurement chain's resonances (housing, mount) "
+                        'by the blind modal equaliser before timing A and D')
     parser.add_argument('--json', action='store_true', help='print one JSON object')
 
 
@@ -139,7 +139,7 @@ def run(args: argparse.Namespace) -> int:
             est = SpallEstimator(config.bearing, rate, load, method=args.method,
                                  window_passes=window, window_seconds=args.window_seconds,
                                  settings=DetectorSettings(impact_sharpness=sharpness),
-                                 equaliser=EqualiserSettings(enabled=args.equalise))
+                                 equaliser=EqualiserSettings(enabled=not args.no_equalise))
             feeder = _Feeder(est)
         if item.sample_rate != rate:
             bad += 1
@@ -161,6 +161,8 @@ def run(args: argparse.Namespace) -> int:
         'speed_source': speed_source, 'load_n': load, 'sample_rate_hz': rate,
         'n_frames': frames, 'n_bad_frames': bad, 'n_gaps': feeder.gaps,
         'damage': reader.damage, 'truth': reader.truth,
+        'chain_modes_hz': [m.frequency for m in e.chain_modes],
+        'impact_sharpness': _num(e.sharpness),
         'passes': [{'t_a': p.t_a, 't_d': p.t_d, 'tti_s': p.tti_ad, 'width_m': p.width,
                     'flags': list(p.flags)} for p in passes],
     }
@@ -187,8 +189,12 @@ def _summary(args: argparse.Namespace, r: dict) -> None:
               f'flags {", ".join(r["flags"]) or "none"}')
         return
     lo, hi = r['width_ci_m']
+    tti = f'{r["tti_s"] * 1e3:.4f} ms' if r['tti_s'] is not None else 'none resolved'
     print(f'  spall width {r["width_m"] * 1e3:.4f} mm (95% interval {lo * 1e3:.4f}-'
-          f'{hi * 1e3:.4f} mm, {r["method"]}), A-to-D {r["tti_s"] * 1e3:.4f} ms')
+          f'{hi * 1e3:.4f} mm, {r["method"]}), A-to-D {tti}')
+    if r['chain_modes_hz']:
+        print('  measurement chain equalised: modes at '
+              + ', '.join(f'{f:.0f}' for f in r['chain_modes_hz']) + ' Hz')
     print(f'  {r["n_passes"]} passages, {r["n_rejected"]} rejected; flags: '
           f'{", ".join(r["flags"]) or "none"}')
     truth = r.get('truth') or {}

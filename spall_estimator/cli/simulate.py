@@ -31,7 +31,7 @@ from spall_estimator.cli.common import add_config_argument, non_negative_float
 from spall_estimator.cli.common import operating_point, positive_float, positive_int
 from spall_estimator.cli.progress import Progress
 from spall_estimator.errors import ConfigError
-from spall_estimator.simulation.sensor import SensorOptions
+from spall_estimator.simulation.sensor import sensor_options
 from spall_estimator.simulation.shaft import ShaftSchedule
 from spall_estimator.simulation.simulator import BearingSimulator, MODELS
 from spall_estimator.transport import bags
@@ -57,6 +57,23 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help='general (multi-body, Sect. 3) or reduced (Sect. 2.3)')
     parser.add_argument('--noise-std', type=non_negative_float, default=0.0, metavar='A',
                         help='white noise std [m/s^2] (default 0)')
+    parser.add_argument('--mode', action='append', default=[], type=_mode, metavar='HZ[:Z[:G]]',
+                        help='a structural mode between ring and sensor (housing, mount): '
+                        'natural frequency [Hz], damping ratio (default 0.05) and '
+                        'participation (default 1); repeat for modes in cascade')
+    parser.add_argument('--shaft-harmonics', type=_amplitudes, default=(), metavar='A1,A2,..',
+                        help="amplitudes of the shaft speed's harmonics [m/s^2]")
+    parser.add_argument('--gear-teeth', type=int, default=0, metavar='N',
+                        help='teeth of a gear on the shaft (mesh = N x shaft speed)')
+    parser.add_argument('--gear-harmonics', type=_amplitudes, default=(), metavar='A1,A2,..',
+                        help="amplitudes of the gear mesh's harmonics [m/s^2]")
+    parser.add_argument('--slip', type=non_negative_float, default=0.0, metavar='F',
+                        help="std of the cage's random speed factor per ball-pass period "
+                        '(0.01 for 1%%)')
+    parser.add_argument('--speed-drift', type=non_negative_float, default=0.0, metavar='F',
+                        help='relative std of a slow random drift of the shaft speed')
+    parser.add_argument('--drift-seconds', type=positive_float, default=2.0, metavar='S',
+                        help='correlation time of the drift [s] (default 2)')
     parser.add_argument('--seed', type=int, default=0, metavar='N', help='noise seed')
     parser.add_argument('--storage', choices=bags.STORAGES, default='mcap',
                         help='rosbag2 storage (default mcap, as Jazzy)')
@@ -67,6 +84,35 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--start-stamp', type=non_negative_float, default=None, metavar='S',
                         help='stamp of the first sample [s since the epoch] (default: now)')
     parser.add_argument('--quiet', action='store_true', help='no progress output')
+
+
+def _mode(text: str) -> tuple[float, float, float]:
+    parts = [positive_float(v) for v in text.split(':')]
+    if not 1 <= len(parts) <= 3:
+        raise argparse.ArgumentTypeError(f'a mode is HZ[:DAMPING[:GAIN]], got {text!r}')
+    return tuple(parts + [0.05, 1.0][len(parts) - 1:])
+
+
+def _amplitudes(text: str) -> tuple[float, ...]:
+    return tuple(non_negative_float(v) for v in text.split(',') if v.strip())
+
+
+def chain_parameters(args: argparse.Namespace) -> dict:
+    """
+    Give the ``sensor.*`` parameters the command line's chain options stand for.
+
+    :param args: parsed arguments.
+    :returns: ``{parameter name: value}``, as in a parameter file.
+    """
+    return {'noise.std': args.noise_std,
+            'sensor.modes.frequencies': [m[0] for m in args.mode],
+            'sensor.modes.dampings': [m[1] for m in args.mode] or [0.05],
+            'sensor.modes.gains': [m[2] for m in args.mode] or [1.0],
+            'sensor.shaft_harmonics': list(args.shaft_harmonics),
+            'sensor.gear.teeth': args.gear_teeth,
+            'sensor.gear.harmonics': list(args.gear_harmonics),
+            'sensor.slip': args.slip, 'sensor.speed_drift': args.speed_drift,
+            'sensor.drift_seconds': args.drift_seconds}
 
 
 def run(args: argparse.Namespace) -> int:
@@ -80,7 +126,7 @@ def run(args: argparse.Namespace) -> int:
     try:
         sim = BearingSimulator(config.bearing, args.width, shaft_hz, load, model=args.model,
                                sample_rate=args.sample_rate,
-                               sensor=SensorOptions(noise_std=args.noise_std), seed=args.seed)
+                               sensor=sensor_options(chain_parameters(args)), seed=args.seed)
     except ValueError as err:
         raise ConfigError(str(err)) from err
     start = args.start_stamp if args.start_stamp is not None else math.floor(time.time())
@@ -88,6 +134,7 @@ def run(args: argparse.Namespace) -> int:
     n_frames = max(1, int(math.ceil(args.duration * args.sample_rate / args.frame_size)))
     truth = {'width_m': args.width, 'shaft_hz': shaft_hz, 'load_n': load, 'model': args.model,
              'seed': args.seed, 'noise_std_m_s2': args.noise_std,
+             'sensor': chain_parameters(args),
              'sample_rate_hz': args.sample_rate, 'frame_size': args.frame_size,
              'duration_s': n_frames * args.frame_size / args.sample_rate,
              'start_stamp_ns': start_ns, 'config': str(config.source),

@@ -87,14 +87,14 @@ class EqualiserSettings:
         chain as not undone [dB].
     """
 
-    enabled: bool = False
+    enabled: bool = True
     order: int = 10
     fit_seconds: float = 0.25
     update_seconds: float = 1.0
     fit_highpass_hz: float = 500.0
-    min_hz: float = 800.0
+    min_hz: float = 1500.0
     max_fraction: float = 0.45
-    max_damping: float = 0.2
+    max_damping: float = 0.12
     min_peak_db: float = 12.0
     passes: int = 3
     residual_db: float = 15.0

@@ -28,15 +28,17 @@ import rclpy
 from rclpy.exceptions import NameValidationException, ParameterException
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
 from spall_estimator.errors import SpallEstimatorError
-from spall_estimator.parameters import ParamSpec
+from spall_estimator.parameters import FloatArray, ParamSpec
 from spall_estimator.transport import frames as ff
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
 _TYPE = {float: ParameterType.PARAMETER_DOUBLE, int: ParameterType.PARAMETER_INTEGER,
          str: ParameterType.PARAMETER_STRING, bool: ParameterType.PARAMETER_BOOL,
-         list: ParameterType.PARAMETER_STRING_ARRAY}
+         list: ParameterType.PARAMETER_STRING_ARRAY,
+         FloatArray: ParameterType.PARAMETER_DOUBLE_ARRAY}
 
 
 def descriptor(spec: ParamSpec) -> ParameterDescriptor:
@@ -76,10 +78,14 @@ def declare(node: Node, specs: Iterable[ParamSpec], defaults: dict[str, Any]) ->
     """
     values = {}
     for spec in specs:
-        param = node.declare_parameter(spec.name, defaults[spec.name], descriptor(spec))
+        default = defaults[spec.name]
+        if spec.kind is FloatArray and not default:
+            # an empty list has no type of its own: declare the parameter as a double array
+            default = Parameter.Type.DOUBLE_ARRAY
+        param = node.declare_parameter(spec.name, default, descriptor(spec))
         value = param.value
-        if spec.kind is list:
-            value = list(value)
+        if spec.kind in (list, FloatArray):
+            value = [] if value is None else list(value)
         problem = spec.check(value)
         if problem is not None:
             raise ValueError(problem)
@@ -246,7 +252,7 @@ def check_update(specs: Sequence[ParamSpec], params: Sequence[Any]) -> str | Non
         spec = by_name.get(p.name)
         if spec is None:
             continue
-        value = list(p.value) if spec.kind is list else p.value
+        value = list(p.value) if spec.kind in (list, FloatArray) else p.value
         problem = spec.check(value)
         if problem is not None:
             return problem

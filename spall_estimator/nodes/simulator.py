@@ -25,6 +25,7 @@ the general or reduced model. ``shaft_speed``, ``radial_load``, ``spall.width`` 
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 
@@ -36,7 +37,7 @@ from spall_estimator.config import bearing_from_parameters
 from spall_estimator.nodes.common import check_update, declare_bearing_node, frame_message
 from spall_estimator.nodes.common import spin_node
 from spall_estimator.parameters import OPERATING_PARAMS, SIMULATOR_DEFAULTS, SIMULATOR_PARAMS
-from spall_estimator.simulation.sensor import SensorOptions
+from spall_estimator.simulation.sensor import sensor_options
 from spall_estimator.simulation.shaft import ShaftSchedule
 from spall_estimator.simulation.simulator import BearingSimulator
 from spall_estimator.transport import frames as ff
@@ -57,7 +58,7 @@ class BearingSimulatorNode(Node):
         self.sim = BearingSimulator(bearing, c['spall.width'], c['shaft_speed'],
                                     c['radial_load'], model=c['model'],
                                     sample_rate=c['sample_rate'],
-                                    sensor=SensorOptions(noise_std=c['noise.std']),
+                                    sensor=sensor_options(c),
                                     seed=c['seed'])
         self._pending: dict[str, float] = {}
         self.add_on_set_parameters_callback(self._on_set)
@@ -92,7 +93,8 @@ class BearingSimulatorNode(Node):
             return
         pend, self._pending = self._pending, {}
         if 'noise.std' in pend:
-            self.sim.sensor = SensorOptions(noise_std=pend['noise.std'])
+            self.sim.sensor = dataclasses.replace(self.sim.sensor,
+                                                  noise_std=pend['noise.std'])
         if any(k in pend for k in ('shaft_speed', 'radial_load', 'spall.width')):
             self.sim.set_operating_point(pend.get('shaft_speed'), pend.get('radial_load'),
                                          pend.get('spall.width'))

@@ -18,11 +18,12 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 import math
+from typing import Any, Mapping
 
 import numpy as np
 import numpy.typing as npt
 from scipy import signal
-from spall_estimator.simulation.chain import Mode, ModeFilter
+from spall_estimator.simulation.chain import Mode, ModeFilter, modes_from_lists
 
 
 class Decimator:
@@ -161,3 +162,25 @@ def Resonance(fs: float, natural_hz: float, damping: float) -> ModeFilter:  # no
     :returns: the filter (a :class:`~spall_estimator.simulation.chain.ModeFilter` of gain 1).
     """
     return ModeFilter(fs, Mode(natural_hz, damping))
+
+
+def sensor_options(values: Mapping[str, Any]) -> SensorOptions:
+    """
+    Build the measurement chain from parameters (``noise.std`` and the ``sensor.*`` block).
+
+    :param values: ``{parameter name: value}``; missing keys take the defaults (a flat,
+        noise-free sensor).
+    :returns: the options.
+    :raises ValueError: for lists that do not match or values that are not physical.
+    """
+    modes = modes_from_lists(values.get('sensor.modes.frequencies', ()),
+                             values.get('sensor.modes.dampings', (0.05,)),
+                             values.get('sensor.modes.gains', (1.0,)))
+    return SensorOptions(
+        noise_std=float(values.get('noise.std', 0.0)), modes=modes,
+        shaft_harmonics=tuple(float(v) for v in values.get('sensor.shaft_harmonics', ())),
+        gear_teeth=int(values.get('sensor.gear.teeth', 0)),
+        gear_harmonics=tuple(float(v) for v in values.get('sensor.gear.harmonics', ())),
+        slip=float(values.get('sensor.slip', 0.0)),
+        speed_drift=float(values.get('sensor.speed_drift', 0.0)),
+        drift_seconds=float(values.get('sensor.drift_seconds', 2.0)))
