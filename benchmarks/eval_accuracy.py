@@ -105,13 +105,14 @@ def chain_signal(width, mass, hz, seconds, cache, fs, chain):
     else:
         x, _ = simulate(width, mass, hz, seconds, cache, fs)
         speeds = [hz] * (x.size // 1024)
+    flat = x
     for mode in chain.get('modes', ()):
         if mode.frequency < 0.5 * fs:
             x = ModeFilter(fs, mode).process(x)
     if 'gear' in chain or 'shaft' in chain:
         teeth, amps = chain.get('gear', (0, ()))
         x = x + Tones(chain.get('shaft', ()), teeth, amps).process(x.size, fs, hz)
-    return x, speeds
+    return x, speeds, flat
 
 
 def pheno_signal(width, mass, hz, seconds, fs, chain):
@@ -120,12 +121,15 @@ def pheno_signal(width, mass, hz, seconds, fs, chain):
     tm = timing_model(bearing, hz, mass * bearing.gravity)
     tad = float(np.interp(width, tm.widths, tm.tti_ad))
     modes = tuple(m for m in chain.get('modes', ()) if m.frequency < 2.0 * fs)
-    x, _ = passage_signal(fs, seconds, 1.0 / bearing.ball_pass_frequency_outer(hz), tad,
-                          slip=chain.get('slip', 0.0), modes=modes, seed=int(width * 1e6))
+    period = 1.0 / bearing.ball_pass_frequency_outer(hz)
+    x, _ = passage_signal(fs, seconds, period, tad, slip=chain.get('slip', 0.0), modes=modes,
+                          seed=int(width * 1e6))
+    flat, _ = passage_signal(fs, seconds, period, tad, slip=chain.get('slip', 0.0),
+                             seed=int(width * 1e6))
     if 'gear' in chain or 'shaft' in chain:
         teeth, amps = chain.get('gear', (0, ()))
         x = x + Tones(chain.get('shaft', ()), teeth, amps).process(x.size, fs, hz)
-    return x, [hz] * (x.size // 1024)
+    return x, [hz] * (x.size // 1024), flat
 
 
 def run_chain_case(case):
@@ -135,27 +139,30 @@ def run_chain_case(case):
     bearing = Bearing(inner_mass=mass)
     load = mass * bearing.gravity
     if source == 'pheno':
-        x, speeds = pheno_signal(width, mass, hz, seconds, fs, chain)
+        x, speeds, flat = pheno_signal(width, mass, hz, seconds, fs, chain)
     else:
-        x, speeds = chain_signal(width, mass, hz, seconds, cache, fs, chain)
+        x, speeds, flat = chain_signal(width, mass, hz, seconds, cache, fs, chain)
 
-    def feed(sig):
+    def feed(sig, equalise):
         est = SpallEstimator(bearing, fs, load, window_passes=10_000,
                              equaliser=EqualiserSettings(enabled=equalise))
         for j, k in enumerate(range(0, sig.size - 1023, 1024)):
             est.process(sig[k:k + 1024], k / fs, speeds[j])
         return est
 
-    probe = feed(x)
-    at_d = [np.abs(x[max(i - 1, 0):i + 2]).max()
+    # 10% of the impact as the sensor shows it: the impacts are found on the signal before
+    # the chain (without the equaliser), and the peak is the median of the chain signal's
+    # extreme from 0.1 ms before to 1 ms after each (a resonance spreads and delays it)
+    probe = feed(flat, False)
+    lo, hi = int(1e-4 * fs), int(1e-3 * fs)
+    at_d = [np.abs(x[max(i - lo, 0):i + hi]).max()
             for i in (int(round(p.t_d * fs)) for p in probe.passes)]
-    peak = float(np.median(at_d)) if at_d else float(-x.min())
+    peak = float(np.median(at_d)) if at_d else float(np.abs(x).max())
     rng = np.random.default_rng(int(width * 1e6) + int(mass) * 7 + int(hz))
     rows = []
-    for label, est in (('clean', probe), ('noisy', None)):
-        if est is None:
-            est = feed(x + rng.normal(0.0, 0.1 * peak, x.size))
-        e = est.estimate()
+    for label in ('clean', 'noisy'):
+        sig = x if label == 'clean' else x + rng.normal(0.0, 0.1 * peak, x.size)
+        e = feed(sig, equalise).estimate()
         rows.append({'chain': name, 'source': source, 'rate': fs, 'width_mm': width * 1e3,
                      'mass_kg': mass, 'shaft_hz': hz, 'noise': label,
                      'estimate_mm': e.width * 1e3, 'error_pct': 100.0 * (e.width / width - 1.0),
@@ -215,15 +222,18 @@ def run_case(case):
     clean, fs = simulate(width, mass, hz, seconds, cache, rate, resonance_hz)
     n = clean.size
 
-    def feed(x, method):
-        est = SpallEstimator(bearing, fs, load, method=method, window_passes=10_000)
+    def feed(x, method, equalise=True):
+        est = SpallEstimator(bearing, fs, load, method=method, window_passes=10_000,
+                             equaliser=EqualiserSettings(enabled=equalise))
         for k in range(0, n - 1023, 1024):
             est.process(x[k:k + 1024], k / fs, hz)
         return est
 
     # the impact peak: the acceleration extreme at D (the clean run's passages, median)
-    # a run whose balls do not fly has no impact: its deepest trough stands in for it
-    probe = feed(clean, 'polar-exact')
+    # a run whose balls do not fly has no impact: its deepest trough stands in for it.
+    # The passages come from the detector without the equaliser, so the noise level is a
+    # property of the signal, the same whatever the estimator under test does
+    probe = feed(clean, 'polar-exact', equalise=False)
     at_d = [np.abs(clean[max(i - 1, 0):i + 2]).max()
             for i in (int(round(p.t_d * fs)) for p in probe.passes)]
     # (or the depth of its sharp part, where the impact strikes a ring still accelerating
@@ -236,8 +246,7 @@ def run_case(case):
     rows = []
     for label, x in (('clean', clean), ('noisy', noisy)):
         for method in METHODS:
-            # (the probe is the clean polar-exact run: not fed twice)
-            est = probe if (label, method) == ('clean', 'polar-exact') else feed(x, method)
+            est = feed(x, method)
             e = est.estimate()
             rows.append({'width_mm': width * 1e3, 'mass_kg': mass, 'shaft_hz': hz,
                          'noise': label, 'noise_std': sigma if label == 'noisy' else 0.0,

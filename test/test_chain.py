@@ -19,7 +19,7 @@ import math
 import numpy as np
 from numpy.testing import assert_allclose
 import pytest
-from spall_estimator.detection.equaliser import ar_burg, BlindEqualiser, resonances
+from spall_estimator.detection.equaliser import BlindEqualiser, decay_ar, resonances
 from spall_estimator.detection.equaliser import EqualiserSettings, StreamResampler
 from spall_estimator.estimation.estimator import FLAG_CHAIN, SpallEstimator, timing_model
 from spall_estimator.physics.bearing import Bearing
@@ -43,13 +43,23 @@ def feed(x, fs, hz=20.0, speeds=None):
     return est.estimate()
 
 
-def test_burg_recovers_an_ar2_process():
-    # x[n] = 2 r cos(theta) x[n-1] - r^2 x[n-2] + e[n]: the analytic poles r exp(+-j theta)
-    r, theta = 0.98, 2 * math.pi * 5000.0 / FS
-    e = np.random.default_rng(0).normal(size=200_000)
-    from scipy.signal import lfilter
-    x = lfilter([1.0], [1.0, -2 * r * math.cos(theta), r * r], e)
-    assert_allclose(ar_burg(x, 2), [1.0, -2 * r * math.cos(theta), r * r], atol=0.01)
+def test_decay_fit_recovers_two_modes_exactly():
+    # impacts every 10 ms ringing in two analytic modes (3 and 9 kHz): the free decays are
+    # an AR(4) process, so the fitted poles are the analytic ones
+    n = int(0.3 * FS)
+    t = np.arange(n) / FS
+    x = np.zeros(n)
+    for t0 in np.arange(0.002, 0.29, 0.01):
+        u = t - t0
+        on = u >= 0
+        for f, z, amp in ((3000.0, 0.03, 1.0), (9000.0, 0.05, 0.6)):
+            w = 2 * math.pi * f
+            x[on] += amp * np.exp(-z * w * u[on]) * np.sin(w * math.sqrt(1 - z * z) * u[on])
+    s = EqualiserSettings(order=4, segment_seconds=4e-3)
+    a = decay_ar(x, FS, s)
+    found = sorted((m for m, _ in resonances(a, FS, s)), key=lambda m: m.frequency)
+    assert_allclose([m.frequency for m in found], [3000.0, 9000.0], rtol=1e-3)
+    assert_allclose([m.damping for m in found], [0.03, 0.05], rtol=0.01)
 
 
 def test_equaliser_recovers_a_known_mode_and_undoes_it():
@@ -85,7 +95,7 @@ def test_flat_stream_finds_no_resonance():
     x = BearingSimulator(B, 2e-3, 20.0, F).read(int(0.5 * FS))
     from scipy import signal
     y = signal.sosfilt(signal.butter(2, 500.0, 'highpass', fs=FS, output='sos'), x)
-    assert resonances(ar_burg(y[500:], 10), FS, EqualiserSettings()) == []
+    assert resonances(decay_ar(y[500:], FS, ON), FS, ON) == []
 
 
 @pytest.mark.parametrize('fs_in', [25600.0, 102400.0, 20000.0])

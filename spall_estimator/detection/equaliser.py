@@ -16,13 +16,18 @@
 Blind equalisation of the measurement chain, and resampling to the detector's rate.
 
 A housing or a mount between the outer ring and the accelerometer rings at its own
-modes: every impact excites the same lightly damped resonances, so they dominate the
-spectrum of the stream and a low-order linear-prediction (AR) model of the stream puts
-a pair of poles on each of them. The equaliser
+modes: every impact excites the same lightly damped resonances, and after each impact
+the signal is their free decay, which a low-order linear-prediction (AR) model predicts
+exactly, its poles the chain's. The equaliser
 
-1. fits an AR model (Burg's method) to the last ``fit_seconds`` of the stream,
-   high-passed so the ring's slow motion does not steer it, every ``update_seconds``
-   (so it follows a mount that changes with temperature);
+1. finds the impacts of the last ``fit_seconds`` of the stream (high-passed, so the
+   ring's slow motion does not steer it) as the strongest peaks at least
+   ``peak_separation`` apart, and fits one AR model by least squares to the decays that
+   follow them (``segment_seconds`` each, from three samples after the peak: the
+   covariance method over many segments, Prony's idea), every ``update_seconds`` (so it
+   follows a mount that changes with temperature); fitted to the whole stream instead,
+   the AR model also models the de-stress pulses and the ring's own motion, and its
+   poles came out with two to four times the true damping (measured, issue 12);
 2. keeps the pole pairs that are resonances of the chain: lightly damped (damping ratio
    under ``max_damping``), between ``min_hz`` and ``max_fraction`` of the sample rate,
    and standing at least ``min_peak_db`` above the median of the AR spectrum;
@@ -69,6 +74,10 @@ class EqualiserSettings:
     :param order: AR model order [1]; two per mode to be found plus a few for the rest.
     :param fit_seconds: length of stream each fit uses [s]; the first fit is made as soon
         as that much has arrived.
+    :param peak_separation: least time between two impacts found for a fit [s].
+    :param segment_seconds: longest decay fitted after each impact [s].
+    :param peak_fraction: impacts are peaks over this fraction of the fit's 99.9th
+        percentile of absolute values [1].
     :param update_seconds: time between later fits [s].
     :param fit_highpass_hz: high-pass applied before a fit [Hz].
     :param min_hz: lowest resonance frequency equalised [Hz].
@@ -89,12 +98,15 @@ class EqualiserSettings:
 
     enabled: bool = True
     order: int = 10
-    fit_seconds: float = 0.25
+    fit_seconds: float = 0.5
+    peak_separation: float = 1e-3
+    segment_seconds: float = 1.5e-3
+    peak_fraction: float = 0.3
     update_seconds: float = 1.0
     fit_highpass_hz: float = 500.0
     min_hz: float = 1500.0
-    max_fraction: float = 0.45
-    max_damping: float = 0.12
+    max_fraction: float = 0.4
+    max_damping: float = 0.25
     min_peak_db: float = 12.0
     passes: int = 3
     residual_db: float = 15.0
@@ -117,21 +129,38 @@ class ChainMode:
     peak_db: float
 
 
-def ar_burg(x: npt.ArrayLike, order: int) -> npt.NDArray[np.float64]:
+def decay_ar(y: npt.ArrayLike, fs: float, settings: EqualiserSettings
+             ) -> npt.NDArray[np.float64] | None:
     """
-    Fit an autoregressive model by Burg's method.
+    Fit one AR model to the decays after the impacts of a signal (covariance method).
 
-    :param x: samples [any unit], more than ``order``.
-    :param order: model order [1], positive.
-    :returns: prediction-error filter ``a`` (``a[0] = 1``), ``order + 1`` coefficients.
-    :raises ValueError: on too few samples or a bad order.
+    :param y: high-passed acceleration [m/s^2].
+    :param fs: sample rate [Hz].
+    :param settings: order, peak separation and fraction, segment length.
+    :returns: prediction-error filter (``a[0] = 1``), or None with fewer than three
+        usable decays.
     """
-    x = np.asarray(x, dtype=np.float64)
-    if order < 1:
-        raise ValueError(f'AR order must be positive, got {order!r}')
-    if x.ndim != 1 or x.size <= 2 * order:
-        raise ValueError(f'need a 1-D signal of more than {2 * order} samples, got {x.shape}')
-    return kernels.burg(np.ascontiguousarray(x), int(order))
+    y = np.asarray(y, dtype=np.float64)
+    order = settings.order
+    mag = np.abs(y)
+    if y.size < 8 * order or not np.any(mag):
+        return None
+    sep = max(int(settings.peak_separation * fs), 1)
+    tops = signal.argrelmax(mag, order=sep)[0]
+    tops = tops[mag[tops] > settings.peak_fraction * np.percentile(mag, 99.9)]
+    seg = max(int(settings.segment_seconds * fs), 3 * order)
+    rows, rhs = [], []
+    for i, p in enumerate(tops.tolist()):
+        end = min(p + 3 + seg, int(tops[i + 1]) - 2 if i + 1 < tops.size else y.size)
+        s = y[p + 3:end]
+        if s.size < 3 * order:
+            continue
+        rows.append(np.column_stack([s[order - k - 1:s.size - k - 1] for k in range(order)]))
+        rhs.append(s[order:])
+    if len(rows) < 3:
+        return None
+    coef = np.linalg.lstsq(np.vstack(rows), np.concatenate(rhs), rcond=None)[0]
+    return np.concatenate([[1.0], -coef])
 
 
 def ar_spectrum_db(a: npt.ArrayLike, fs: float, freqs: npt.ArrayLike
@@ -319,7 +348,9 @@ class BlindEqualiser:
         for k in range(s.passes + 1):
             if not np.any(y):
                 break
-            a = ar_burg(y, s.order)
+            a = decay_ar(y, self.fs, s)
+            if a is None:
+                break
             found = resonances(a, self.fs, s)
             if k == s.passes or not found:
                 residual = max([m.peak_db for m, _ in found], default=0.0)

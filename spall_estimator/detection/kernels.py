@@ -181,49 +181,11 @@ def resample(buf, buf0, taps, up, down, half, first, stop):
     return out
 
 
-@numba.njit(cache=True)
-def burg(x, order):
-    """
-    Prediction-error filter of an autoregressive model fitted by Burg's method.
-
-    :param x: samples [any unit], 1-D, more than ``2 order`` of them.
-    :param order: model order.
-    :returns: ``a`` with ``a[0] = 1``, ``order + 1`` coefficients.
-    """
-    n = x.size
-    f = x[1:].copy()
-    b = x[:-1].copy()
-    a = np.zeros(order + 1)
-    a[0] = 1.0
-    tmp = np.zeros(order + 1)
-    m = n - 1
-    for p in range(order):
-        num = 0.0
-        den = 0.0
-        for i in range(m):
-            num += f[i] * b[i]
-            den += f[i] * f[i] + b[i] * b[i]
-        k = -2.0 * num / den if den > 0.0 else 0.0
-        for i in range(p + 2):
-            tmp[i] = a[i] + k * a[p + 1 - i]
-        for i in range(p + 2):
-            a[i] = tmp[i]
-        # the new forward errors drop their first sample, the backward ones their last
-        for i in range(m - 1):
-            fi = f[i + 1] + k * b[i + 1]
-            bi = b[i] + k * f[i]
-            f[i] = fi
-            b[i] = bi
-        m -= 1
-    return a
-
-
 def compile_all() -> None:
     """Compile (or load from numba's cache) every kernel now, not on the first frame."""
     x = np.zeros(256)
     highpass(x, 5)
     weights = np.zeros((65, 14))
     resample(x, 0, np.ones(9), 2, 1, 4, 0, 16)
-    burg(np.sin(np.arange(256.0)), 4)
     impact_and_destress(x, x, 200, 100, 190, np.ones(13) / 13.0, np.ones(9) / 9.0, weights,
                         32, 8)
