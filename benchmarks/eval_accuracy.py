@@ -150,14 +150,13 @@ def run_chain_case(case):
             est.process(sig[k:k + 1024], k / fs, speeds[j])
         return est
 
-    # 10% of the impact as the sensor shows it: the impacts are found on the signal before
-    # the chain (without the equaliser), and the peak is the median of the chain signal's
-    # extreme from 0.1 ms before to 1 ms after each (a resonance spreads and delays it)
+    # the same noise as the main table's: 10% of the ring's impact (the extreme at D of
+    # the signal before the chain, found without the equaliser), now behind the chain
     probe = feed(flat, False)
-    lo, hi = int(1e-4 * fs), int(1e-3 * fs)
-    at_d = [np.abs(x[max(i - lo, 0):i + hi]).max()
+    at_d = [np.abs(flat[max(i - 1, 0):i + 2]).max()
             for i in (int(round(p.t_d * fs)) for p in probe.passes)]
-    peak = float(np.median(at_d)) if at_d else float(np.abs(x).max())
+    peak = max(float(np.median(at_d)), probe.estimate().impact_peak) if at_d \
+        else float(-flat.min())
     rng = np.random.default_rng(int(width * 1e6) + int(mass) * 7 + int(hz))
     rows = []
     for label in ('clean', 'noisy'):

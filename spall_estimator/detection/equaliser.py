@@ -84,6 +84,10 @@ class EqualiserSettings:
     :param max_fraction: highest resonance frequency equalised, as a fraction of the
         sample rate [1].
     :param max_damping: largest damping ratio of a pole pair taken for a resonance [1].
+    :param min_spacing: least relative distance in frequency between two resonances;
+        of two closer ones, the one with the lower peak is dropped [1].
+    :param min_damping: smallest one [1]: a pole pair less damped is a machine tone (a
+        gear mesh, a shaft harmonic), which rings for ever and is no structure's mode.
     :param min_peak_db: least height of its AR spectral peak over the spectrum's
         median [dB].
     :param passes: fits per update (each on the stream equalised by the previous) [1].
@@ -106,9 +110,11 @@ class EqualiserSettings:
     fit_highpass_hz: float = 500.0
     min_hz: float = 1500.0
     max_fraction: float = 0.4
-    max_damping: float = 0.25
-    min_peak_db: float = 12.0
-    passes: int = 3
+    max_damping: float = 0.12
+    min_damping: float = 0.007
+    min_spacing: float = 0.15
+    min_peak_db: float = 6.0
+    passes: int = 1
     residual_db: float = 15.0
     target_damping: float = 0.0
     max_noise_rise: float = 2.0
@@ -204,13 +210,20 @@ def resonances(a: npt.ArrayLike, fs: float, settings: EqualiserSettings
         f_d = abs(s.imag) / (2.0 * math.pi)
         if not (settings.min_hz <= f_d <= settings.max_fraction * fs):
             continue
-        if zeta >= settings.max_damping:
+        if not settings.min_damping <= zeta < settings.max_damping:
             continue
         peak = float(ar_spectrum_db(a, fs, [f_d])[0]) - median
         if peak < settings.min_peak_db:
             continue
         kept.append((ChainMode(f_n, zeta, peak), complex(p)))
-    return kept
+    # a pole pair within min_spacing of a stronger one is the model splitting that mode
+    # (seen at 25.6 kHz: 5.0 kHz, damping 0.05, beside 5.66 kHz, 0.11): keep the stronger
+    kept.sort(key=lambda mp: -mp[0].peak_db)
+    out: list[tuple[ChainMode, complex]] = []
+    for mode, pole in kept:
+        if all(abs(mode.frequency / m.frequency - 1.0) > settings.min_spacing for m, _ in out):
+            out.append((mode, pole))
+    return sorted(out, key=lambda mp: mp[0].frequency)
 
 
 def inverse_fir(poles: list[complex]) -> npt.NDArray[np.float64]:
