@@ -91,6 +91,10 @@ def simulate(width, mass, hz, seconds, cache, fs=51200.0, resonance_hz=0.0):
     return clean, sim.sample_rate
 
 
+#: flags that say an estimate may be wrong (chain grid)
+HONEST = ('chain_not_equalised', 'low_detection_rate')
+
+
 def chain_signal(width, mass, hz, seconds, cache, fs, chain):
     """Return the clean signal of one run through one chain, and its frames' speeds."""
     slip, drift = chain.get('slip', 0.0), chain.get('drift', 0.0)
@@ -195,10 +199,11 @@ def chain_main(args) -> None:
     print(f'chain grid, source {args.source}, {len(grid)} runs of {args.seconds:g} s per chain '
           f'at {args.sample_rate:g} Hz, method polar-exact, equaliser '
           f'{"off" if args.no_equalise else "on"}; a below_lower_bound run scores as '
-          'in the main table; "unflagged >10%": runs more than 10% off without '
-          'chain_not_equalised or below_lower_bound')
+          'in the main table; "flagged": chain_not_equalised or low_detection_rate; '
+          '"unflagged >10%": runs more than 10% off with neither, nor below_lower_bound or '
+          'few_passes (no estimate))')
     print(f'{"chain":<18}{"noise":<7}{"mean |err| %":>13}{"max |err| %":>12}'
-          f'{"chain flag":>11}{"unflagged >10%":>16}')
+          f'{"flagged":>11}{"unflagged >10%":>16}')
     for label in ('clean', 'noisy'):
         allerr = []
         for name in names:
@@ -206,8 +211,8 @@ def chain_main(args) -> None:
             errs = np.array([claim_error(r) for r in sel])
             errs = np.where(np.isfinite(errs), errs, 100.0)
             allerr.extend(errs.tolist())
-            flagged = sum('chain_not_equalised' in r['flags'] for r in sel)
-            bad = sum(e > 10.0 and 'chain_not_equalised' not in r['flags']
+            flagged = sum(any(f in r['flags'] for f in HONEST) for r in sel)
+            bad = sum(e > 10.0 and not any(f in r['flags'] for f in HONEST + ('few_passes',))
                       and 'below_lower_bound' not in r['flags'] for e, r in zip(errs, sel))
             print(f'{name:<18}{label:<7}{errs.mean():>13.2f}{errs.max():>12.2f}{flagged:>11}'
                   f'{bad:>16}')

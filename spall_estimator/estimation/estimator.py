@@ -64,11 +64,18 @@ FLAG_LOAD_RANGE = 'load_out_of_range'
 FLAG_FEW = 'few_passes'
 FLAG_RATE_LOW = 'low_sample_rate'
 FLAG_CHAIN = 'chain_not_equalised'
+FLAG_LOW_DETECTION = 'low_detection_rate'
+
+#: a window whose passages are fewer than this share of the ball passes it spans rests on
+#: the few passages the detector could resolve: through a resonant chain or in noise those
+#: are often the wrong ones (BENCHMARKS.md, issue 12) [1]
+MIN_DETECTION_RATE = 0.5
 
 #: impacts whose median sharpness (after equalisation) is under this were smeared by a
-#: chain the equaliser could not undo (a heavily damped or a low mode): flat sensors and
-#: equalised chains give 0.6-0.9, the failures measured 0.39 (BENCHMARKS.md) [1]
-CHAIN_SHARPNESS = 0.5
+#: chain the equaliser could not undo (a heavily damped or a low mode, noise): flat sensors
+#: give 0.8-1.0; over the chain grid 49% of the runs more than 10% off and 2.6% of those
+#: within 5% were under it (BENCHMARKS.md) [1]
+CHAIN_SHARPNESS = 0.6
 
 #: the rate the detector works at [Hz]: the stream is resampled to it (after the chain's
 #: equalisation, at the stream's own rate), so the detector's time scales, designed and
@@ -511,6 +518,11 @@ class SpallEstimator:
         sharpness = float(np.median(sharp)) if sharp else math.nan
         if (eq.fits and not eq.undone) or sharpness < CHAIN_SHARPNESS:
             flags.add(FLAG_CHAIN)
+        if len(widths) >= 6 and self._speed_hz > 0:
+            span = self._window[-1].t_d - self._window[0].t_d
+            passes = span * self.bearing.ball_pass_frequency_outer(self._speed_hz) + 1.0
+            if len(widths) < MIN_DETECTION_RATE * passes:
+                flags.add(FLAG_LOW_DETECTION)
         chain = {'chain_modes': eq.modes, 'chain_noise_gain': eq.noise_gain,
                  'sharpness': sharpness}
         # most passages too short to resolve, or balls that unload the ring once a
