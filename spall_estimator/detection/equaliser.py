@@ -29,15 +29,18 @@ exactly, its poles the chain's. The equaliser
    the AR model also models the de-stress pulses and the ring's own motion, and its
    poles came out with two to four times the true damping (measured, issue 12);
 2. keeps the pole pairs that are resonances of the chain: lightly damped (damping ratio
-   under ``max_damping``), between ``min_hz`` and ``max_fraction`` of the sample rate,
-   and standing at least ``min_peak_db`` above the median of the AR spectrum;
+   between ``min_damping``, under which a pole pair is a machine tone, and
+   ``max_damping``), between ``min_hz`` and ``max_fraction`` of the sample rate, standing
+   at least ``min_peak_db`` above the median of the AR spectrum, and not within
+   ``min_spacing`` of a stronger one;
 3. cancels them with the FIR ``A(z) / A(1)``, ``A(z)`` the product of
    ``1 - 2 r cos(theta) z^-1 + r^2 z^-2`` over the kept pairs: unit gain at low
    frequency, so the de-stress keeps its shape, while each mode's ringing is undone
    and its phase delay with it (timing is the ring's again);
-4. refits on the equalised stream (``passes`` times) to find modes a stronger one
-   masked, and measures what is left: the strongest resonance peak remaining and the
-   noise gain of the inverse (its white-noise gain relative to its gain at DC).
+4. refits on the equalised stream to measure what is left (the strongest resonance peak
+   remaining) and reports the noise gain of the inverse (its white-noise gain relative
+   to its gain at DC); where that inverse would more than double the stream's robust
+   spread, the poles are moved to a gentler damping instead of cancelled.
 
 This is the "fitted modal inverse" of the chain: a full AR pre-whitening would also
 whiten the de-stress pulse and destroy the A event; minimum-entropy deconvolution
@@ -68,9 +71,7 @@ class EqualiserSettings:
     """
     Tuning of the blind equaliser; every value in seconds, hertz or dimensionless.
 
-    :param enabled: equalise (True) or pass the stream through unchanged (False, the
-        default: on a flat sensor the ring's own lightly damped modes would be taken for
-        the chain's, see BENCHMARKS.md).
+    :param enabled: equalise (True, the default) or pass the stream through unchanged.
     :param order: AR model order [1]; two per mode to be found plus a few for the rest.
     :param fit_seconds: length of stream each fit uses [s]; the first fit is made as soon
         as that much has arrived.
@@ -83,14 +84,16 @@ class EqualiserSettings:
     :param min_hz: lowest resonance frequency equalised [Hz].
     :param max_fraction: highest resonance frequency equalised, as a fraction of the
         sample rate [1].
-    :param max_damping: largest damping ratio of a pole pair taken for a resonance [1].
-    :param min_spacing: least relative distance in frequency between two resonances;
-        of two closer ones, the one with the lower peak is dropped [1].
+    :param max_damping: largest damping ratio of a pole pair taken for a resonance [1];
+        the bearing's own ring dynamics give broad pole pairs of 0.12-0.22 at 1-9 kHz.
     :param min_damping: smallest one [1]: a pole pair less damped is a machine tone (a
         gear mesh, a shaft harmonic), which rings for ever and is no structure's mode.
+    :param min_spacing: least relative distance in frequency between two resonances;
+        of two closer ones, the one with the lower peak is dropped [1].
     :param min_peak_db: least height of its AR spectral peak over the spectrum's
         median [dB].
-    :param passes: fits per update (each on the stream equalised by the previous) [1].
+    :param passes: fits per update, each on the stream equalised by the previous ones; one
+        more fit then measures what is left [1].
     :param target_damping: 0 cancels the modes; a positive damping ratio instead moves
         each mode's poles to it (bounded noise gain, the ringing damped) [1].
     :param max_noise_rise: largest rise of the stream's robust spread (its noise) the
