@@ -86,8 +86,10 @@ class EqualiserSettings:
         sample rate [1].
     :param max_damping: largest damping ratio of a pole pair taken for a resonance [1];
         the bearing's own ring dynamics give broad pole pairs of 0.12-0.22 at 1-9 kHz.
-    :param min_damping: smallest one [1]: a pole pair less damped is a machine tone (a
-        gear mesh, a shaft harmonic), which rings for ever and is no structure's mode.
+    :param min_damping: smallest one [1]: a pole pair less damped is taken for a steady
+        tone, not a mode (a 20 kHz mode of damping 0.02 seen at 51.2 kHz fits at 0.005;
+        gear-mesh tones in the short decay segments fit at 0.008-0.15, so this does not
+        tell them from modes: see BENCHMARKS.md).
     :param min_spacing: least relative distance in frequency between two resonances;
         of two closer ones, the one with the lower peak is dropped [1].
     :param min_peak_db: least height of its AR spectral peak over the spectrum's
@@ -114,7 +116,7 @@ class EqualiserSettings:
     min_hz: float = 1500.0
     max_fraction: float = 0.4
     max_damping: float = 0.12
-    min_damping: float = 0.007
+    min_damping: float = 0.002
     min_spacing: float = 0.15
     min_peak_db: float = 6.0
     passes: int = 1
