@@ -62,7 +62,7 @@ import math
 
 import numpy as np
 import numpy.typing as npt
-from scipy import signal
+from scipy import linalg, signal
 from spall_estimator.detection import kernels
 
 
@@ -111,7 +111,7 @@ class EqualiserSettings:
     peak_separation: float = 1e-3
     segment_seconds: float = 1.5e-3
     peak_fraction: float = 0.3
-    update_seconds: float = 1.0
+    update_seconds: float = 5.0
     fit_highpass_hz: float = 500.0
     min_hz: float = 1500.0
     max_fraction: float = 0.4
@@ -120,7 +120,7 @@ class EqualiserSettings:
     min_spacing: float = 0.15
     min_peak_db: float = 6.0
     passes: int = 1
-    residual_db: float = 15.0
+    residual_db: float = 30.0
     target_damping: float = 0.0
     max_noise_rise: float = 2.0
 
@@ -157,21 +157,27 @@ def decay_ar(y: npt.ArrayLike, fs: float, settings: EqualiserSettings
     if y.size < 8 * order or not np.any(mag):
         return None
     sep = max(int(settings.peak_separation * fs), 1)
-    tops = signal.argrelmax(mag, order=sep)[0]
-    tops = tops[mag[tops] > settings.peak_fraction * np.percentile(mag, 99.9)]
+    tops = signal.find_peaks(mag, height=settings.peak_fraction * np.percentile(mag, 99.9),
+                             distance=sep)[0]
     seg = max(int(settings.segment_seconds * fs), 3 * order)
-    rows, rhs = [], []
+    windows = []
     for i, p in enumerate(tops.tolist()):
         end = min(p + 3 + seg, int(tops[i + 1]) - 2 if i + 1 < tops.size else y.size)
         s = y[p + 3:end]
         if s.size < 3 * order:
             continue
-        rows.append(np.column_stack([s[order - k - 1:s.size - k - 1] for k in range(order)]))
-        rhs.append(s[order:])
-    if len(rows) < 3:
+        # rows [y[n - order], ..., y[n]] of this decay
+        windows.append(np.lib.stride_tricks.sliding_window_view(s, order + 1))
+    if len(windows) < 3:
         return None
-    coef = np.linalg.lstsq(np.vstack(rows), np.concatenate(rhs), rcond=None)[0]
-    return np.concatenate([[1.0], -coef])
+    # least squares y[n] = -sum a_k y[n - k] through the R of a QR factorisation of the
+    # stacked rows: stable for the ill-conditioned covariance of narrow-band decays
+    r = linalg.qr(np.vstack(windows), mode='r', check_finite=False)[0][:order + 1]
+    if not np.all(np.abs(np.diag(r[:order, :order])) > 0.0):
+        return None
+    coef = linalg.solve_triangular(r[:order, :order], r[:order, order], check_finite=False)
+    # coef[j] multiplies y[n - order + j]: a_k is -coef[order - k]
+    return np.concatenate([[1.0], -coef[::-1]])
 
 
 def ar_spectrum_db(a: npt.ArrayLike, fs: float, freqs: npt.ArrayLike
