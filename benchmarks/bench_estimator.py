@@ -20,7 +20,7 @@ feeds it (goal: 500 x real time). Online: the time to process one 1024-sample fr
 median and 99th percentile, as the node feeds it (goal: median at most 2 ms).
 Table 1 bearing, 20 rps, a 2 mm spall, 51200 Hz; one core.
 
-Run: .venv/bin/python benchmarks/bench_estimator.py [--seconds S] [--repeat N]
+Run: .venv/bin/python benchmarks/bench_estimator.py [--seconds S] [--repeat N] [--no-equalise]
 """
 
 import argparse
@@ -28,6 +28,7 @@ import time
 
 import numpy as np
 from spall_estimator.config import load_config
+from spall_estimator.detection.equaliser import EqualiserSettings
 from spall_estimator.estimation.estimator import SpallEstimator
 from spall_estimator.simulation.simulator import BearingSimulator
 
@@ -36,21 +37,24 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
     parser.add_argument('--seconds', type=float, default=20.0)
     parser.add_argument('--repeat', type=int, default=5, help='offline runs to take the median of')
+    parser.add_argument('--no-equalise', action='store_true',
+                        help="without the chain's blind equaliser (for comparison)")
     args = parser.parse_args()
+    eq = EqualiserSettings(enabled=not args.no_equalise)
     cfg = load_config()
     fs = 51200.0
     x = BearingSimulator(cfg.bearing, 2e-3, 20.0, cfg.radial_load).read(int(args.seconds * fs))
     # warm the timing-model cache, as a running node has
-    SpallEstimator(cfg.bearing, fs, cfg.radial_load).process(x[:8192], 0.0, 20.0)
+    SpallEstimator(cfg.bearing, fs, cfg.radial_load, equaliser=eq).process(x[:8192], 0.0, 20.0)
     runs = []
     for _ in range(args.repeat):
-        est = SpallEstimator(cfg.bearing, fs, cfg.radial_load)
+        est = SpallEstimator(cfg.bearing, fs, cfg.radial_load, equaliser=eq)
         start = time.process_time()
         for k in range(0, len(x), 32768):
             est.process(x[k:k + 32768], k / fs, 20.0)
         runs.append(time.process_time() - start)
     e = est.estimate()
-    est = SpallEstimator(cfg.bearing, fs, cfg.radial_load)
+    est = SpallEstimator(cfg.bearing, fs, cfg.radial_load, equaliser=eq)
     times = []
     for k in range(0, len(x) - 1023, 1024):
         t0 = time.perf_counter()

@@ -118,7 +118,7 @@ class EqualiserSettings:
     max_damping: float = 0.12
     min_damping: float = 0.002
     min_spacing: float = 0.15
-    min_peak_db: float = 6.0
+    min_peak_db: float = 8.5
     passes: int = 1
     residual_db: float = 30.0
     target_damping: float = 0.0
