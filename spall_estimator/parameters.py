@@ -201,7 +201,7 @@ SIMULATOR_PARAMS: tuple[ParamSpec, ...] = (
               minimum=0.0, maximum=1e4),
     ParamSpec('sensor.modes.frequencies', FloatArray, 'Natural frequencies of the '
               'structural modes (housing, mount) between ring and sensor, in cascade [Hz]; '
-              'empty for a flat sensor.', minimum=0.0, maximum=1e6, exclusive_minimum=True,
+              '0 for none ([0.0]: a flat sensor).', minimum=0.0, maximum=1e6,
               read_only=True),
     ParamSpec('sensor.modes.dampings', FloatArray, 'Damping ratios of the modes [1]: one '
               'per mode, or one for all.', minimum=0.0, maximum=1.0, exclusive_minimum=True,
@@ -210,12 +210,14 @@ SIMULATOR_PARAMS: tuple[ParamSpec, ...] = (
               'share of the signal that passes through it; one per mode, or one for all.',
               minimum=0.0, maximum=1.0, exclusive_minimum=True, read_only=True),
     ParamSpec('sensor.shaft_harmonics', FloatArray, "Amplitudes of the shaft speed's 1st, "
-              '2nd, ... harmonic [m/s^2].', minimum=0.0, maximum=1e4, read_only=True),
+              '2nd, ... harmonic [m/s^2]; [0.0] for none.', minimum=0.0, maximum=1e4,
+              read_only=True),
     ParamSpec('sensor.gear.teeth', int, 'Teeth of a gear on the shaft (mesh frequency = '
               'teeth x shaft speed) [1]; 0 for none.', minimum=0, maximum=10000,
               read_only=True),
     ParamSpec('sensor.gear.harmonics', FloatArray, "Amplitudes of the gear mesh's 1st, "
-              '2nd, ... harmonic [m/s^2].', minimum=0.0, maximum=1e4, read_only=True),
+              '2nd, ... harmonic [m/s^2]; [0.0] for none.', minimum=0.0, maximum=1e4,
+              read_only=True),
     ParamSpec('sensor.slip', float, "Standard deviation of the cage's random speed factor, "
               'drawn anew each ball-pass period: the passages are spaced randomly by this '
               'fraction of the period [1].', minimum=0.0, maximum=0.2, read_only=True),
@@ -268,9 +270,12 @@ ESTIMATOR_PARAMS: tuple[ParamSpec, ...] = (
 
 SIMULATOR_DEFAULTS = {'sample_rate': 51200.0, 'frame_size': 1024, 'spall.width': 0.002,
                       'model': 'general', 'noise.std': 0.0, 'seed': 0, 'realtime': True,
-                      'sensor.modes.frequencies': [], 'sensor.modes.dampings': [0.05],
-                      'sensor.modes.gains': [1.0], 'sensor.shaft_harmonics': [],
-                      'sensor.gear.teeth': 0, 'sensor.gear.harmonics': [], 'sensor.slip': 0.0,
+                      # (no empty lists: rclpy cannot type them, and a parameter left
+                      # without a value breaks ros2 param dump)
+                      'sensor.modes.frequencies': [0.0], 'sensor.modes.dampings': [0.05],
+                      'sensor.modes.gains': [1.0], 'sensor.shaft_harmonics': [0.0],
+                      'sensor.gear.teeth': 0, 'sensor.gear.harmonics': [0.0],
+                      'sensor.slip': 0.0,
                       'sensor.speed_drift': 0.0, 'sensor.drift_seconds': 2.0,
                       'hardware_id': 'simulated_bearing'}
 ESTIMATOR_DEFAULTS = {'sample_rate': 51200.0, 'speed.source': 'joint_states',

@@ -28,7 +28,6 @@ import rclpy
 from rclpy.exceptions import NameValidationException, ParameterException
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
-from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
 from spall_estimator.errors import SpallEstimatorError
 from spall_estimator.parameters import FloatArray, ParamSpec
@@ -78,14 +77,10 @@ def declare(node: Node, specs: Iterable[ParamSpec], defaults: dict[str, Any]) ->
     """
     values = {}
     for spec in specs:
-        default = defaults[spec.name]
-        if spec.kind is FloatArray and not default:
-            # an empty list has no type of its own: declare the parameter as a double array
-            default = Parameter.Type.DOUBLE_ARRAY
-        param = node.declare_parameter(spec.name, default, descriptor(spec))
+        param = node.declare_parameter(spec.name, defaults[spec.name], descriptor(spec))
         value = param.value
         if spec.kind in (list, FloatArray):
-            value = [] if value is None else list(value)
+            value = list(value)
         problem = spec.check(value)
         if problem is not None:
             raise ValueError(problem)

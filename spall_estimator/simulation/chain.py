@@ -72,7 +72,8 @@ def modes_from_lists(frequencies, dampings, gains) -> tuple[Mode, ...]:
     """
     Modes from parallel lists, as the parameters give them.
 
-    :param frequencies: natural frequencies [Hz].
+    :param frequencies: natural frequencies [Hz]; a 0 stands for no mode (a parameter
+        cannot be an empty list).
     :param dampings: damping ratios [1]: one per mode, or a single one for all.
     :param gains: participations [1]: one per mode, a single one for all, or none (1).
     :returns: the modes.
@@ -86,7 +87,7 @@ def modes_from_lists(frequencies, dampings, gains) -> tuple[Mode, ...]:
             raise ValueError(f'sensor.modes: {len(values)} {name} values for {len(f)} '
                              'frequencies (give one per mode, or one for all)')
     return tuple(Mode(fi, d[i if len(d) > 1 else 0], g[i if len(g) > 1 else 0])
-                 for i, fi in enumerate(f))
+                 for i, fi in enumerate(f) if fi != 0.0)
 
 
 class ModeFilter:
