@@ -73,8 +73,9 @@ class EqualiserSettings:
 
     :param enabled: equalise (True, the default) or pass the stream through unchanged.
     :param order: AR model order [1]; two per mode to be found plus a few for the rest.
-    :param fit_seconds: length of stream each fit uses [s]; the first fit is made as soon
-        as that much has arrived.
+    :param fit_seconds: length of stream each fit uses (at most) [s].
+    :param first_fit_seconds: the first fit is made as soon as this much has arrived [s]
+        (the samples until then are held back, then equalised too).
     :param peak_separation: least time between two impacts found for a fit [s].
     :param segment_seconds: longest decay fitted after each impact [s].
     :param peak_fraction: impacts are peaks over this fraction of the fit's 99.9th
@@ -108,6 +109,7 @@ class EqualiserSettings:
     enabled: bool = True
     order: int = 10
     fit_seconds: float = 0.5
+    first_fit_seconds: float = 0.25
     peak_separation: float = 1e-3
     segment_seconds: float = 1.5e-3
     peak_fraction: float = 0.3
@@ -281,6 +283,8 @@ class BlindEqualiser:
         self.settings = settings or EqualiserSettings()
         s = self.settings
         self._n_fit = max(int(round(s.fit_seconds * self.fs)), 64 * s.order)
+        self._n_first = min(max(int(round(s.first_fit_seconds * self.fs)), 64 * s.order),
+                            self._n_fit)
         self._n_update = max(int(round(s.update_seconds * self.fs)), 1)
         self._hp = signal.butter(2, s.fit_highpass_hz, 'highpass', fs=self.fs, output='sos')
         self.modes: tuple[ChainMode, ...] = ()
@@ -302,7 +306,7 @@ class BlindEqualiser:
         self._held: list[npt.NDArray[np.float64]] = []
         self._primed = self.fits > 0 or not self.settings.enabled
         # samples until the next fit: the first as soon as a fit's worth has arrived
-        self._countdown = self._n_update if self._primed else self._n_fit
+        self._countdown = self._n_update if self._primed else self._n_first
 
     @property
     def noise_gain(self) -> float:
@@ -340,7 +344,7 @@ class BlindEqualiser:
                 self._held.append(part)
             if self._countdown == 0:
                 self._countdown = self._n_update
-                if self._hist.size >= self._n_fit:
+                if self._hist.size >= self._n_first:
                     self._fit()
                 if not self._primed:
                     self._primed = True
