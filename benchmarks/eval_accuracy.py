@@ -95,6 +95,13 @@ def simulate(width, mass, hz, seconds, cache, fs=51200.0, resonance_hz=0.0):
 HONEST = ('chain_not_equalised', 'low_detection_rate')
 
 
+def with_tones(x, fs, hz, chain):
+    """Return the signal with the chain's shaft and gear-mesh tones added."""
+    teeth, amps = chain.get('gear', (0, ()))
+    tones = Tones(chain.get('shaft', ()), teeth, amps)
+    return x + tones.process(x.size, fs, hz) if tones.active else x
+
+
 def chain_signal(width, mass, hz, seconds, cache, fs, chain):
     """Return the clean signal of one run through one chain, and its frames' speeds."""
     slip, drift = chain.get('slip', 0.0), chain.get('drift', 0.0)
@@ -113,9 +120,7 @@ def chain_signal(width, mass, hz, seconds, cache, fs, chain):
     for mode in chain.get('modes', ()):
         if mode.frequency < 0.5 * fs:
             x = ModeFilter(fs, mode).process(x)
-    if 'gear' in chain or 'shaft' in chain:
-        teeth, amps = chain.get('gear', (0, ()))
-        x = x + Tones(chain.get('shaft', ()), teeth, amps).process(x.size, fs, hz)
+    x = with_tones(x, fs, hz, chain)
     return x, speeds, flat
 
 
@@ -130,9 +135,7 @@ def pheno_signal(width, mass, hz, seconds, fs, chain):
                           seed=int(width * 1e6))
     flat, _ = passage_signal(fs, seconds, period, tad, slip=chain.get('slip', 0.0),
                              seed=int(width * 1e6))
-    if 'gear' in chain or 'shaft' in chain:
-        teeth, amps = chain.get('gear', (0, ()))
-        x = x + Tones(chain.get('shaft', ()), teeth, amps).process(x.size, fs, hz)
+    x = with_tones(x, fs, hz, chain)
     return x, [hz] * (x.size // 1024), flat
 
 

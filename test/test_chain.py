@@ -171,6 +171,9 @@ def test_tones_are_the_configured_harmonics():
     assert_allclose(spec[20], 1.0, rtol=1e-3)
     assert_allclose(spec[200], 0.5, rtol=1e-3)
     assert_allclose(np.sum(spec > 0.01), 2)
+    # a mesh harmonic above the DAQ's anti-aliasing band (30 kHz at 51.2 kHz) is not there
+    high = Tones((), gear_teeth=1500, gear_amplitudes=(1.0,)).process(51200, FS, 20.0)
+    assert np.abs(high).max() == 0.0
 
 
 def test_bad_chain_settings_are_refused():

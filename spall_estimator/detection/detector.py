@@ -176,15 +176,15 @@ def _spike_kernel(sigma: float, radius: int) -> npt.NDArray[np.float64]:
     return out
 
 
-def _median(x: npt.NDArray[np.float64]) -> float:
+def median(x: npt.NDArray[np.float64]) -> float:
     """Median by partition (the upper middle for an even count): no sort, no copies kept."""
     k = x.size // 2
     return float(np.partition(x, k)[k])
 
 
-def _mad(x: npt.NDArray[np.float64]) -> float:
+def mad(x: npt.NDArray[np.float64]) -> float:
     """Median absolute deviation from the median."""
-    return _median(np.abs(x - _median(x)))
+    return median(np.abs(x - median(x)))
 
 
 _LANCZOS_A = 6
@@ -328,19 +328,19 @@ class EventDetector:
         while end >= self._noise_next and self._noise_next - block >= self._y0:
             seg = self._y[self._noise_next - block - self._y0:self._noise_next - self._y0]
             # (every second sample is plenty for a robust noise level and halves the cost)
-            self._noise = 1.4826 * _mad(seg[::2])
+            self._noise = 1.4826 * mad(seg[::2])
             zseg = self._z[self._noise_next - block - self._y0:self._noise_next - self._y0]
-            self._noise_z = 1.4826 * _mad(zseg[::2])
+            self._noise_z = 1.4826 * mad(zseg[::2])
             # the typical impact depth: the median over ball-pass periods of each period's
             # deepest sample (noise-level for a healthy bearing)
             if self._shaft_hz > 0.0:
                 period = max(int(self.fs / self.ball_pass_hz(self._shaft_hz)), 1)
                 whole = zseg[:len(zseg) // period * period]
                 if whole.size:
-                    self._depth_ref = _median(-whole.reshape(-1, period).min(axis=1))
+                    self._depth_ref = median(-whole.reshape(-1, period).min(axis=1))
                     # and the typical de-stress: each period's highest sample, in noise stds
                     rise = seg[:whole.size].reshape(-1, period).max(axis=1)
-                    self._destress_snr = _median(rise) / max(self._noise, 1e-12)
+                    self._destress_snr = median(rise) / max(self._noise, 1e-12)
             # decisions use the block that ended last before the sample in question, so
             # they do not depend on where the frames were cut
             self._blocks.append((self._noise_next, self._noise, self._noise_z, self._depth_ref))

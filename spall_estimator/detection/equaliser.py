@@ -64,6 +64,7 @@ import numpy as np
 import numpy.typing as npt
 from scipy import linalg, signal
 from spall_estimator.detection import kernels
+from spall_estimator.detection.detector import mad
 
 
 @dataclass(frozen=True)
@@ -327,11 +328,12 @@ class BlindEqualiser:
 
         :param x: sensor acceleration [m/s^2], consecutive with the previous call.
         :returns: equalised acceleration [m/s^2]: as many samples as given, except while
-            the first fit waits for its data (then none, and all of them once it is made).
+            the first fit waits for its data (then none, and all of them once it is made);
+            disabled, the input itself.
         """
         x = np.asarray(x, dtype=np.float64)
         if not self.settings.enabled:
-            return x.copy()
+            return x
         out = []
         while x.size:
             take = min(x.size, self._countdown)
@@ -392,12 +394,12 @@ class BlindEqualiser:
         # the full inverse unless it raises the stream's robust spread (noise, between the
         # impacts) by more than max_noise_rise: then the poles are moved to the least
         # damping that keeps it (a noisy stream gets a gentler inverse)
-        spread = _mad(y0)
+        spread = mad(y0)
         num = inverse_fir(poles)
         den = np.ones(1)
         for z_t in (s.target_damping,) + tuple(z for z in _TARGETS if z > s.target_damping):
             den = self._targets(modes, z_t)
-            if not modes or _mad(signal.lfilter(num, den, y0)) <= s.max_noise_rise * spread:
+            if not modes or mad(signal.lfilter(num, den, y0)) <= s.max_noise_rise * spread:
                 break
         self.target = z_t if modes else 0.0
         self.taps, self.den = num, den
@@ -418,11 +420,6 @@ class BlindEqualiser:
 
 #: damping ratios tried, in order, when the full inverse raises the noise too much [1]
 _TARGETS = (0.1, 0.2, 0.35, 0.5)
-
-
-def _mad(x: npt.NDArray[np.float64]) -> float:
-    """Median absolute deviation from the median."""
-    return float(np.median(np.abs(x - np.median(x))))
 
 
 class StreamResampler:
@@ -464,11 +461,11 @@ class StreamResampler:
         Resample the next input samples.
 
         :param x: samples [any unit], consecutive with the previous call.
-        :returns: the outputs they complete.
+        :returns: the outputs they complete (the input itself when the rates are equal).
         """
         x = np.asarray(x, dtype=np.float64)
         if self.identity:
-            return x.copy()
+            return x
         self._buf = np.concatenate([self._buf, x])
         up, down, h = self.up, self.down, self._half
         n_in = self._buf0 + self._buf.size

@@ -152,12 +152,14 @@ class Tones:
         :param n: samples.
         :param fs: sample rate [Hz].
         :param shaft_hz: shaft speed during them [Hz].
-        :returns: acceleration [m/s^2].
+        :returns: acceleration [m/s^2]; tones above 0.45 fs, which a DAQ's anti-aliasing
+            filter removes, are left out.
         """
         rev = self._rev + shaft_hz / fs * np.arange(n)
         self._rev += shaft_hz / fs * n
         ang = 2.0 * math.pi * np.outer(rev, self.orders) + self._phase0
-        return np.sin(ang) @ self.amplitudes
+        passed = np.where(self.orders * shaft_hz < 0.45 * fs, self.amplitudes, 0.0)
+        return np.sin(ang) @ passed
 
 
 class SpeedSchedule:

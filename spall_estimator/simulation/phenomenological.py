@@ -30,7 +30,7 @@ import math
 
 import numpy as np
 import numpy.typing as npt
-from spall_estimator.simulation.chain import Mode, ModeFilter, Tones
+from spall_estimator.simulation.chain import Mode, ModeFilter
 from spall_estimator.simulation.sensor import Decimator
 
 
@@ -91,17 +91,3 @@ def passage_signal(fs: float, seconds: float, period: float, tti_ad: float, *,
         x = ModeFilter(fc, mode).process(x)
     out = dec.process(x, n_out)
     return out, [v for v in t_a if v < seconds]
-
-
-def add_tones(x: npt.ArrayLike, fs: float, shaft_hz: float, tones: Tones) -> npt.NDArray:
-    """
-    Add machine tones to a signal.
-
-    :param x: samples [m/s^2].
-    :param fs: sample rate [Hz].
-    :param shaft_hz: shaft speed [Hz].
-    :param tones: the tones.
-    :returns: the sum [m/s^2].
-    """
-    x = np.asarray(x, dtype=np.float64)
-    return x + tones.process(x.size, fs, shaft_hz) if tones.active else x.copy()

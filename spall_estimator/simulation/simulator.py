@@ -197,7 +197,6 @@ class BearingSimulator:
         self._modes = [ModeFilter(self.sample_rate * self.oversample, m)
                        for m in self.sensor.all_modes]
         sens = self.sensor
-        # tones the DAQ's anti-aliasing would remove are left out
         self._tones = Tones(sens.shaft_harmonics, sens.gear_teeth, sens.gear_harmonics)
         self._schedule = SpeedSchedule(bearing.ball_pass_frequency_outer(shaft_hz), sens.slip,
                                        sens.speed_drift, sens.drift_seconds, seed)
