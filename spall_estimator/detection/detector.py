@@ -238,6 +238,9 @@ class EventDetector:
         self._spike_len = max(int(round(math.sqrt(4.0 * s.impact_smooth ** 2 + 1.0))) | 1, 3)
         self._spike_r = 3 * (self._spike_len - 1) // 2
         self._sharp = _spike_kernel(s.sharp_smooth, int(math.ceil(4 * s.sharp_smooth)))
+        box = np.ones(self._spike_len) / self._spike_len
+        self.spike_kernel = -np.convolve(np.convolve(box, box), box)
+        self.spike_kernel[self._spike_r] += 1.0
         self.reset()
 
     def reset(self) -> None:
@@ -260,6 +263,42 @@ class EventDetector:
         self._depths: list[float] = []
         self._depth_median = 0.0
         self._shaft_hz = math.nan
+        self._fresh: tuple[int, npt.NDArray[np.float64]] = (0, np.zeros(0))
+
+    @property
+    def time_origin(self) -> float | None:
+        """Stream time of sample index 0 [s], None before the first frame."""
+        return self._t_origin
+
+    @property
+    def fresh(self) -> tuple[int, npt.NDArray[np.float64]]:
+        """The samples the last frame completed through the high-pass: ``(index, samples)``."""
+        return self._fresh
+
+    def time_events(self, y: npt.NDArray[np.float64], i_d: int, t_min: float, t_max: float
+                    ) -> tuple[float, float, float, float, float, int, float]:
+        """
+        Time D near sample ``i_d`` and A before it on a high-passed record, as for a passage.
+
+        :param y: high-passed acceleration [m/s^2], with room for the filters around the
+            A window and D.
+        :param i_d: sample of the impact.
+        :param t_min: shortest A-to-D time searched [s].
+        :param t_max: longest A-to-D time searched [s].
+        :returns: ``(t_d, v_d, sharpness, t_a, v_a, where, top)``: positions in samples of
+            ``y``, depths and heights [m/s^2], sharpness [1], where A lies (0 inside its
+            window, 1 at its start, 2 at its end) and the smoothed height at A [m/s^2].
+        """
+        y = np.ascontiguousarray(y, dtype=np.float64)
+        r = self._spike_r
+        z = np.zeros_like(y)
+        z[r:y.size - r] = kernels.highpass(y, self._spike_len)
+        lo = i_d - int(math.ceil(t_max * self.fs)) - 2
+        hi = i_d - max(int(math.floor(t_min * self.fs)), 1)
+        pd, vd, narrow, pa, va, where, top = kernels.impact_and_destress(
+            y, z, i_d, lo, hi, self._sharp, self._smooth, _LANCZOS, _LANCZOS_OVERSAMPLE, 8)
+        ratio = narrow / min(z[int(round(pd))], -1e-300)
+        return pd, vd, ratio, pa, va, where, top
 
     @property
     def noise(self) -> float | None:
@@ -289,6 +328,7 @@ class EventDetector:
         :returns: the passages and rejections completed by this frame.
         """
         x = np.asarray(samples, dtype=np.float64)
+        self._fresh = (0, np.zeros(0))
         if self._t_origin is None:
             self._t_origin = float(t0)
         self._shaft_hz = float(shaft_hz)
@@ -308,6 +348,7 @@ class EventDetector:
         if self._y0 is None:
             self._y0 = first
             self._noise_next = first + self.settings.noise_block
+        self._fresh = (first, out)
         self._y = np.concatenate([self._y, out])
         # the spike filter, once per sample, where its whole support has arrived
         r = self._spike_r

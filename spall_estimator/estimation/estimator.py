@@ -45,6 +45,9 @@ from scipy.stats import norm
 from spall_estimator.detection import kernels
 from spall_estimator.detection.detector import DetectorSettings, EventDetector, UNRESOLVED
 from spall_estimator.detection.detector import Rejection
+from spall_estimator.detection.ensemble import BallPassLine, EnsembleSettings, EnsembleTiming
+from spall_estimator.detection.ensemble import ImpactTracker
+from spall_estimator.detection.ensemble import time_ensemble
 from spall_estimator.detection.equaliser import BlindEqualiser, ChainMode, EqualiserSettings
 from spall_estimator.detection.equaliser import StreamResampler
 from spall_estimator.errors import DomainError
@@ -65,6 +68,21 @@ FLAG_FEW = 'few_passes'
 FLAG_RATE_LOW = 'low_sample_rate'
 FLAG_CHAIN = 'chain_not_equalised'
 FLAG_LOW_DETECTION = 'low_detection_rate'
+FLAG_NOISE = 'noise_unresolved'
+
+#: what an estimate rests on: the median of single passages, or the ensemble of aligned
+#: passages (where single passages drown in noise)
+BASIS_PASSAGES = 'passages'
+BASIS_ENSEMBLE = 'ensemble'
+
+#: a ball-pass line this far above its neighbourhood in the squared envelope's spectrum
+#: says impacts repeat at the ball-pass period: noise alone gives 4-10 dB over 10 s,
+#: impacts at an impact-to-noise ratio of 1 give 16-27 dB (BENCHMARKS.md) [dB]
+LINE_DB = 13.0
+
+#: new ensemble passages between two timings of the ensemble (its bootstrap costs about
+#: 10 ms) [1]
+ENSEMBLE_EVERY = 48
 
 #: a window whose passages are fewer than this share of the ball passes it spans rests on
 #: the few passages the detector could resolve: through a resonant chain or in noise those
@@ -271,6 +289,12 @@ class Estimate:
     :param chain_modes: resonances of the measurement chain the equaliser undoes.
     :param chain_noise_gain: white-noise gain of the equaliser [1].
     :param sharpness: median sharpness of the window's impacts [1].
+    :param snr: impact-to-noise ratio of the stream after the equaliser: the depth of the
+        ensemble's (or, before there is one, the passages' median) impact over the robust
+        noise std [1].
+    :param basis: :data:`BASIS_PASSAGES` or :data:`BASIS_ENSEMBLE`.
+    :param line_db: prominence of the ball-pass line in the squared envelope's spectrum
+        [dB] (NaN until it has been looked at).
     """
 
     width: float
@@ -284,6 +308,9 @@ class Estimate:
     chain_modes: tuple[ChainMode, ...] = ()
     chain_noise_gain: float = 1.0
     sharpness: float = math.nan
+    snr: float = math.nan
+    basis: str = BASIS_PASSAGES
+    line_db: float = math.nan
 
 
 def median_interval(values: Iterable[float], level: float = 0.95) -> tuple[float, float, float]:
@@ -321,12 +348,14 @@ class SpallEstimator:
         for no limit.
     :param settings: detector tuning.
     :param equaliser: tuning of the chain's blind equaliser (enabled by default).
+    :param ensemble: tuning of the impact tracker and its ensemble (enabled by default).
     """
 
     def __init__(self, bearing: Bearing, sample_rate: float, radial_load: float,
                  method: str = DEFAULT_METHOD, window_passes: int = 100,
                  window_seconds: float = 0.0, settings: DetectorSettings | None = None,
-                 equaliser: EqualiserSettings | None = None) -> None:
+                 equaliser: EqualiserSettings | None = None,
+                 ensemble: EnsembleSettings | None = None) -> None:
         if method not in ESTIMATOR_METHODS:
             known = ', '.join(ESTIMATOR_METHODS)
             raise ValueError(f'unknown method {method!r}: use one of {known}')
@@ -358,6 +387,10 @@ class SpallEstimator:
         self._detector = EventDetector(self._resampler.fs_out, self._tti_window,
                                        bearing.ball_pass_frequency_outer, settings,
                                        corner_tti=self._corner_tti)
+        self._tracker = ImpactTracker(self._resampler.fs_out, self._detector.spike_kernel,
+                                      ensemble)
+        self._line = BallPassLine(self._resampler.fs_out)
+        self._ens: tuple[tuple, EnsembleTiming | None, float] = ((), None, math.nan)
         self._check_load(radial_load)
 
     # ------------------------------------------------------------ operating point
@@ -441,6 +474,7 @@ class SpallEstimator:
         self._detector.reset()
         self._equaliser.reset()
         self._resampler.reset()
+        self._tracker.reset()
         self._origin = None
         self._quiet_since = None
 
@@ -476,6 +510,12 @@ class SpallEstimator:
             self._origin = float(t0)
         y = self._resampler.process(self._equaliser.process(x))
         found, rejected = self._detector.process(y, self._origin, float(shaft_hz))
+        i0, fresh = self._detector.fresh
+        if fresh.size:
+            self._line.process(fresh)
+            self._tracker.process(i0, fresh, self._detector.time_origin, float(shaft_hz),
+                                  self.bearing.ball_pass_frequency_outer(float(shaft_hz)),
+                                  self._tti_window(float(shaft_hz))[1])
         if found:
             self._quiet_since = self._stream_end
         self.n_rejected += len(rejected)
@@ -523,8 +563,10 @@ class SpallEstimator:
             passes = span * self.bearing.ball_pass_frequency_outer(self._speed_hz) + 1.0
             if len(widths) < MIN_DETECTION_RATE * passes:
                 flags.add(FLAG_LOW_DETECTION)
+        trusted = len(widths) >= 6 and FLAG_LOW_DETECTION not in flags
+        ens, line = (None, math.nan) if trusted else self._ensemble()
         chain = {'chain_modes': eq.modes, 'chain_noise_gain': eq.noise_gain,
-                 'sharpness': sharpness}
+                 'sharpness': sharpness, 'snr': self._snr(ens), 'line_db': line}
         # most passages too short to resolve, or balls that unload the ring once a
         # ball-pass period but never strike (dual point contact): at most the lower bound
         unresolved = bool(self._recent) and \
@@ -536,6 +578,17 @@ class SpallEstimator:
             flags.add(FLAG_BELOW_BOUND)
             return Estimate(bound, (0.0, bound), tti, len(widths), self.n_rejected,
                             self.method, tuple(sorted(flags)), self._impact_peak(), **chain)
+        periodic = line >= LINE_DB
+        if ens is not None and ens.resolved and periodic:
+            return self._ensemble_estimate(ens, flags, chain)
+        if ens is not None and ens.count >= self._tracker.settings.min_passages and periodic:
+            # impacts repeat at the ball-pass period, but even the ensemble of many
+            # passages cannot time their events: no width
+            flags.add(FLAG_NOISE)
+            flags.discard(FLAG_LOW_DETECTION)
+            return Estimate(math.nan, (math.nan, math.nan), math.nan, ens.count,
+                            self.n_rejected, self.method, tuple(sorted(flags)),
+                            self._impact_peak(), **chain)
         if len(widths) < 6:
             flags.add(FLAG_FEW)
         if widths:
@@ -545,6 +598,66 @@ class SpallEstimator:
                     flags.add(flag)
         return Estimate(med, (lo, hi), tti, len(widths), self.n_rejected, self.method,
                         tuple(sorted(flags)), self._impact_peak(), **chain)
+
+    def _ensemble(self) -> tuple[EnsembleTiming | None, float]:
+        """
+        The ensemble's timing and the ball-pass line [dB].
+
+        Both are recomputed every :data:`ENSEMBLE_EVERY` passages.
+        """
+        tr = self._tracker
+        if tr.count == 0 or not self._speed_hz > 0:
+            return None, math.nan
+        since = -math.inf
+        if self.window_seconds > 0:
+            since = float(tr.times()[-1]) - self.window_seconds
+        key = (tr.total // ENSEMBLE_EVERY, self._speed_hz if tr.count < ENSEMBLE_EVERY else 0,
+               since)
+        if self._ens[0] == key:
+            return self._ens[1], self._ens[2]
+        segs = tr.passages(since)
+        timing = None
+        if segs.shape[0] >= 2:
+            timing = time_ensemble(segs, tr.pre, tr.fs, self._detector.time_events,
+                                   self._tti_window(self._speed_hz),
+                                   self._detector.spike_kernel,
+                                   self._detector.settings.impact_fraction, tr.settings,
+                                   noise=self._detector.noise or 0.0,
+                                   scores=tr.scores(since), search=tr.window)
+        line = self._line.line_db(self.bearing.ball_pass_frequency_outer(self._speed_hz))
+        self._ens = (key, timing, line)
+        return timing, line
+
+    def _ensemble_estimate(self, ens: EnsembleTiming, flags: set[str], chain: dict
+                           ) -> Estimate:
+        """The estimate from the ensemble: its width, the bootstrap's 95% interval."""
+        model = self._model(self._speed_hz)
+        width, wflags = model.width(ens.tti_ad)
+        boot, _ = model.widths_of(ens.tti_boot)
+        lo, hi = np.percentile(boot, [2.5, 97.5]) if boot else (width, width)
+        flags.discard(FLAG_LOW_DETECTION)
+        flags.discard(FLAG_FEW)
+        flags.update(wflags)
+        # the ensemble's impact is an average of aligned spikes: its sharpness is not
+        # the single impacts', so only the equaliser's own verdict stands
+        if not (math.isnan(chain['sharpness']) or chain['sharpness'] >= CHAIN_SHARPNESS) and \
+                not (self._equaliser.fits and not self._equaliser.undone):
+            flags.discard(FLAG_CHAIN)
+        return Estimate(width, (float(min(lo, width)), float(max(hi, width))), ens.tti_ad,
+                        ens.count, self.n_rejected, self.method, tuple(sorted(flags)),
+                        self._impact_peak(), basis=BASIS_ENSEMBLE, **chain)
+
+    def _snr(self, ens: EnsembleTiming | None) -> float:
+        noise = self._detector.noise
+        if not noise:
+            return math.nan
+        if ens is not None:
+            return ens.impact / noise
+        tr = self._tracker
+        if tr.count >= tr.settings.min_passages:
+            mean = tr.passages().mean(axis=0)
+            return float(-mean[tr.pre - 3:tr.pre + 4].min() / noise)
+        return self._impact_peak() / noise
 
     def _quiet_periods(self) -> float:
         """Ball-pass periods since the detector last found a passage [1]."""

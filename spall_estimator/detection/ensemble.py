@@ -1,0 +1,669 @@
+# Copyright 2026 spall_estimator maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Ensemble timing of A and D for streams whose single passages drown in noise.
+
+Where the noise hides the single passages' events, the passages still repeat: one
+impact every ball-pass period (known from the speed, within the cage's slip), each the
+strongest event of its period and each the same response of the measurement chain.
+The :class:`ImpactTracker`
+
+1. scores every sample by how much the signal around it looks like a passage's impact:
+   at first the depth of a sharp negative spike (the detector's spike filter), then,
+   once passages have been aligned, a filter matched to their ensemble average (which
+   uses the de-stress, the impact and the ringing after it), in units of the score's
+   robust noise;
+2. finds the sequence of impacts, one per ball-pass period, that maximises the summed
+   score minus a Gaussian penalty on each spacing's departure from the period (the
+   dynamic programme of beat tracking, Ellis 2007, on a continuous time line), decided a
+   few periods behind the newest sample;
+3. keeps the high-passed signal around each impact, aligned on it, in a ring buffer of
+   the latest passages.
+
+:func:`time_ensemble` times A and D on the buffer's average exactly as the detector
+times a single passage (its noise falls as the square root of the count) and resamples
+the passages (bootstrap) for an interval and for a test of whether the events stand out
+of the ensemble's own noise.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+import math
+from typing import Callable
+
+import numba
+import numpy as np
+import numpy.typing as npt
+from scipy.ndimage import correlate1d
+from scipy.signal import oaconvolve
+
+from spall_estimator.detection.detector import mad
+
+
+@dataclass(frozen=True)
+class EnsembleSettings:
+    """
+    Tuning of the impact tracker and the ensemble's timing.
+
+    :param enabled: track impacts and keep the ensemble at all [bool].
+    :param slip: std of a passage's spacing as a fraction of the ball-pass period (the
+        cage's slip and the speed's error) [1].
+    :param lag_periods: ball-pass periods between the newest sample and the impacts the
+        tracker decides on [1].
+    :param batch_seconds: stream time gathered before the tracker advances [s].
+    :param max_passages: passages kept in the ensemble [1].
+    :param template_after: passages aligned before the matched filter replaces the spike
+        score [1].
+    :param template_seconds: stream time between refreshes of the matched filter [s].
+    :param post_seconds: signal kept after each impact [s].
+    :param bootstrap: resamples of the ensemble for the interval and the test [1].
+    :param min_passages: passages the ensemble needs before it gives a width [1].
+    :param destress_snr: least height of the ensemble's de-stress over the bootstrap
+        spread of that height [1].
+    :param max_spread: widest bootstrap spread (std) of the A-to-D time accepted, as a
+        fraction of that time [1].
+    :param fit_top: time A on the ensemble by a quartic over its top half [bool].
+    :param min_snr: least depth of the ensemble's impact over the stream's noise std [1]:
+        passages aligned on the impacts give at least the impacts' depth (and noise
+        aligned on its own extremes about 2), alignment that slid off the impacts less.
+    :param null_quantile: a passage counts as aligned on its impact where its score
+        exceeds this quantile of the scores noise alone gives (see
+        :meth:`ImpactTracker.scores`) [1].
+    :param min_aligned: least share of the passages aligned so [1]: passages aligned on
+        the noise next to their impacts weaken the first impact in the average more than
+        the one aligned on, and the first impact is D.
+    :param mf_margin: a single passage's matched-filter signal-to-noise ratio must exceed
+        the highest that noise reaches in the tracker's search window (about
+        ``sqrt(2 ln(samples))``) by this much [1], so the passages can be aligned one by
+        one.
+    """
+
+    enabled: bool = True
+    slip: float = 0.02
+    lag_periods: int = 6
+    batch_seconds: float = 0.08
+    max_passages: int = 1000
+    template_after: int = 32
+    template_seconds: float = 1.0
+    post_seconds: float = 0.6e-3
+    bootstrap: int = 100
+    min_passages: int = 48
+    destress_snr: float = 8.0
+    max_spread: float = 0.02
+    fit_top: bool = True
+    min_snr: float = 1.0
+    null_quantile: float = 0.99
+    min_aligned: float = 0.8
+    mf_margin: float = 2.5
+
+    def __post_init__(self) -> None:
+        """Check the values."""
+        for name in ('slip', 'batch_seconds', 'template_seconds', 'post_seconds',
+                     'destress_snr', 'max_spread'):
+            v = getattr(self, name)
+            if not (v > 0.0 and math.isfinite(v)):
+                raise ValueError(f'ensemble {name} must be a positive number, got {v!r}')
+        for name in ('lag_periods', 'max_passages', 'template_after', 'bootstrap',
+                     'min_passages'):
+            if getattr(self, name) < 1:
+                raise ValueError(f'ensemble {name} must be at least 1, '
+                                 f'got {getattr(self, name)!r}')
+
+
+@numba.njit(cache=True)
+def track(score, delta, back, start, stop, first, period, half, inv2var):
+    """
+    Advance the impact-sequence programme over samples ``start .. stop - 1``.
+
+    ``delta[t]`` is the best summed score of a sequence of impacts ending with one at
+    ``t``: ``score[t]`` plus the best ``delta[u] - (t - u - period)^2 inv2var`` over the
+    predecessors ``u`` within ``half`` samples of ``t - period``; ``back[t]`` is that
+    ``u`` (-1 where a sequence starts).
+
+    :param score: score of an impact at each sample [noise stds].
+    :param delta: best sequence scores (written from ``start``).
+    :param back: predecessors (written from ``start``).
+    :param start: first sample to compute.
+    :param stop: one past the last.
+    :param first: first sample a sequence may use (the start of the stream).
+    :param period: expected spacing of the impacts [samples, fractional].
+    :param half: half-width of the predecessors' window [samples].
+    :param inv2var: weight of the squared spacing error [1/samples^2].
+    """
+    for t in range(start, stop):
+        c = t - period
+        lo = int(math.floor(c)) - half
+        hi = int(math.ceil(c)) + half
+        if lo < first:
+            lo = first
+        if hi > t - 1:
+            hi = t - 1
+        best = -np.inf
+        arg = -1
+        for u in range(lo, hi + 1):
+            d = t - u - period
+            v = delta[u] - d * d * inv2var
+            if v > best:
+                best = v
+                arg = u
+        if arg < 0:
+            delta[t] = score[t]
+            back[t] = -1
+        else:
+            delta[t] = score[t] + best
+            back[t] = arg
+
+
+class ImpactTracker:
+    """
+    Follow the impacts through the stream and keep the passages aligned on them.
+
+    :param sample_rate: rate of the high-passed samples it is given [Hz].
+    :param spike: the detector's spike filter (identity minus a smoothing, odd length),
+        whose negative output scores impacts before the matched filter exists.
+    :param settings: tuning.
+    """
+
+    def __init__(self, sample_rate: float, spike: npt.NDArray[np.float64],
+                 settings: EnsembleSettings | None = None) -> None:
+        self.fs = float(sample_rate)
+        self.settings = settings or EnsembleSettings()
+        self._spike = np.asarray(spike, dtype=np.float64)
+        self.clear()
+
+    # ---------------------------------------------------------------- state
+    def clear(self) -> None:
+        """Forget the stream and the ensemble."""
+        self._pre = 0
+        self._post = 0
+        self._ref_hz = math.nan
+        self._segs = np.zeros((0, 0))
+        self._seg_t = np.zeros(0)
+        self._seg_score = np.zeros(0)
+        self._seg_null = np.zeros(0)
+        self._count = 0
+        self._head = 0
+        self._total = 0
+        self._template: npt.NDArray[np.float64] | None = None
+        self._template_at = -math.inf
+        self._spacings: list[float] = []
+        self._window = 0
+        self.reset()
+
+    def reset(self) -> None:
+        """Break the time line (a gap, a restart); the aligned passages are kept."""
+        self._y = np.zeros(0)          # high-passed samples from index _b0
+        self._b0: int | None = None
+        self._score = np.zeros(0)      # on the same indices, up to _scored
+        self._delta = np.zeros(0)
+        self._back = np.zeros(0, dtype=np.int64)
+        self._scored = 0               # absolute index: samples scored below it
+        self._first = 0                # absolute index where the sequence may start
+        self._last = -10 ** 12         # absolute index of the last impact taken
+        self._origin = 0.0             # stream time of absolute index 0 [s]
+
+    @property
+    def count(self) -> int:
+        """Passages in the ensemble [1]."""
+        return self._count
+
+    @property
+    def window(self) -> int:
+        """Samples of the search window for each impact (0 before the first search) [1]."""
+        return self._window
+
+    @property
+    def total(self) -> int:
+        """Passages taken since the tracker was made [1]."""
+        return self._total
+
+    @property
+    def pre(self) -> int:
+        """Samples kept before each impact [1]."""
+        return self._pre
+
+    @property
+    def slip_factor(self) -> float:
+        """Measured spacing of the impacts over the nominal ball-pass period [1]."""
+        return float(np.median(self._spacings)) if len(self._spacings) >= 8 else 1.0
+
+    def passages(self, since: float = -math.inf) -> npt.NDArray[np.float64]:
+        """
+        The aligned passages, oldest first.
+
+        :param since: only those whose impact is at or after this stream time [s].
+        :returns: array ``(count, pre + post)`` [m/s^2]; the impact at column ``pre``.
+        """
+        n = self._count
+        if n == 0:
+            return np.zeros((0, self._pre + self._post))
+        cap = self._segs.shape[0]
+        order = (np.arange(n) + (self._head - n)) % cap
+        keep = order[self._seg_t[order] >= since]
+        return self._segs[keep]
+
+    def _order(self) -> npt.NDArray[np.int64]:
+        n = self._count
+        return (np.arange(n) + (self._head - n)) % max(self._segs.shape[0], 1)
+
+    def times(self) -> npt.NDArray[np.float64]:
+        """Stream times of the ensemble's impacts, oldest first [s]."""
+        return self._seg_t[self._order()]
+
+    def scores(self, since: float = -math.inf
+               ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
+        """
+        How clearly each passage's impact was found, against noise alone.
+
+        :param since: only passages whose impact is at or after this stream time [s].
+        :returns: ``(score, null)`` per passage, oldest first [noise stds]: the score at
+            the impact taken, and the highest score in a window as wide as the tracker's
+            half a ball-pass period later, where no impact is.
+        """
+        order = self._order()
+        keep = order[self._seg_t[order] >= since]
+        return self._seg_score[keep], self._seg_null[keep]
+
+    # --------------------------------------------------------------- stream
+    def process(self, i0: int, y: npt.NDArray[np.float64], origin: float, shaft_hz: float,
+                ball_pass_hz: float, tti_max: float) -> None:
+        """
+        Consume high-passed samples.
+
+        :param i0: index of ``y[0]`` in the detector's stream.
+        :param y: high-passed acceleration [m/s^2].
+        :param origin: stream time of index 0 [s].
+        :param shaft_hz: shaft speed [Hz].
+        :param ball_pass_hz: ball-pass frequency of the outer race at that speed [Hz].
+        :param tti_max: longest A-to-D time searched [s].
+        """
+        if not self.settings.enabled or y.size == 0:
+            return
+        if not (math.isfinite(self._ref_hz) and abs(shaft_hz / self._ref_hz - 1.0) <= 0.05):
+            # a new operating point: its passages do not average with the old ones
+            self._ref_hz = float(shaft_hz)
+            self._pre = int(math.ceil((tti_max + BOUNCE_SECONDS) * self.fs)) + 32
+            self._post = int(math.ceil(self.settings.post_seconds * self.fs)) + 16
+            cap = self.settings.max_passages
+            self._segs = np.zeros((cap, self._pre + self._post))
+            self._seg_t = np.full(cap, -math.inf)
+            self._seg_score = np.zeros(cap)
+            self._seg_null = np.zeros(cap)
+            self._count = self._head = 0
+            self._template = None
+            self._spacings = []
+            self.reset()
+        if self._b0 is not None and i0 != self._b0 + self._y.size:
+            self.reset()
+        if self._b0 is None:
+            self._b0 = i0
+            self._scored = self._first = i0 + self._pre
+        self._origin = origin
+        self._y = np.concatenate([self._y, y])
+        end = self._b0 + self._y.size - self._post   # samples scorable below this
+        if end - self._scored >= self.settings.batch_seconds * self.fs:
+            self._advance(end, self.fs / ball_pass_hz)
+
+    def _scores(self, lo: int, hi: int) -> npt.NDArray[np.float64]:
+        """Raw scores of samples ``lo .. hi - 1`` (absolute indices)."""
+        b0 = self._b0
+        if self._template is None:
+            r = self._spike.size // 2
+            seg = self._y[lo - r - b0:hi + r - b0]
+            return -np.correlate(seg, self._spike, mode='valid')
+        h = self._template
+        seg = self._y[lo - self._pre - b0:hi + self._post - b0]
+        return oaconvolve(seg, h[::-1], mode='valid')[:hi - lo]
+
+    def _advance(self, end: int, nominal: float) -> None:
+        s = self.settings
+        b0 = self._b0
+        if self._template is None and self._count >= s.template_after or \
+                self._template is not None and \
+                (end - self._template_at) / self.fs >= s.template_seconds:
+            self._refresh_template(end)
+        raw = self._scores(self._scored, end)
+        noise = 1.4826 * mad(raw[::2]) if raw.size >= 64 else 0.0
+        score = raw / max(noise, 1e-300)
+        period = nominal * self.slip_factor
+        n = end - b0
+        grow = n - self._score.size
+        self._score = np.concatenate([self._score, np.zeros(grow)])
+        self._delta = np.concatenate([self._delta, np.zeros(grow)])
+        self._back = np.concatenate([self._back, np.full(grow, -1, dtype=np.int64)])
+        self._score[self._scored - b0:n] = score
+        half = int(math.ceil(4.0 * s.slip * period)) + 2
+        self._window = 2 * half + 1
+        inv2var = 0.5 / (s.slip * period) ** 2
+        track(self._score, self._delta, self._back, self._scored - b0, n, self._first - b0,
+              period, half, inv2var)
+        self._scored = end
+        self._commit(end, period, nominal, half)
+        self._trim(end, period, half)
+
+    def _commit(self, end: int, period: float, nominal: float, half: int) -> None:
+        b0 = self._b0
+        tail = max(self._first, end - int(period)) - b0
+        if end - b0 <= tail:
+            return
+        t = tail + int(np.argmax(self._delta[tail:end - b0]))
+        path = []
+        limit = self._last + 0.5 * period - b0
+        while t >= 0 and t > limit:
+            path.append(t)
+            t = int(self._back[t])
+        decided = end - self.settings.lag_periods * period - b0
+        for t in reversed(path):
+            if t > decided:
+                break
+            i = t + b0
+            lo = t - self._pre
+            mid = t + int(0.5 * period)
+            if lo >= 0 and t + self._post <= self._y.size and mid + half < self._score.size:
+                null = float(self._score[mid - half:mid + half + 1].max())
+                self._keep(self._y[lo:t + self._post], self._origin + i / self.fs,
+                           float(self._score[t]), null)
+            if self._last > 0 and abs(i - self._last - period) < 0.25 * period:
+                self._spacings = (self._spacings + [(i - self._last) / nominal])[-64:]
+            self._last = i
+
+    def _keep(self, seg: npt.NDArray[np.float64], t: float, score: float, null: float
+              ) -> None:
+        cap = self._segs.shape[0]
+        self._segs[self._head % cap] = seg
+        self._seg_t[self._head % cap] = t
+        self._seg_score[self._head % cap] = score
+        self._seg_null[self._head % cap] = null
+        self._head = (self._head + 1) % cap
+        self._count = min(self._count + 1, cap)
+        self._total += 1
+
+    def _refresh_template(self, end: int) -> None:
+        segs = self.passages()
+        if segs.shape[0] < self.settings.template_after:
+            return
+        h = segs.mean(axis=0)
+        h -= h.mean()
+        norm = float(np.sqrt(np.dot(h, h)))
+        if norm > 0.0:
+            self._template = h / norm
+        self._template_at = end
+
+    def _trim(self, end: int, period: float, half: int) -> None:
+        keep = int((self.settings.lag_periods + 3) * period) + half + self._pre + self._post
+        cut = self._y.size - keep
+        if cut > 0:
+            self._y = self._y[cut:]
+            self._score = self._score[cut:]
+            self._delta = self._delta[cut:]
+            self._back = np.where(self._back >= cut, self._back - cut, -1)[cut:]
+            self._b0 += cut
+            # the scores only matter relative to each other
+            self._delta -= float(self._delta[-1]) if self._delta.size else 0.0
+
+
+#: an impact may follow the first one by up to this much and be the deeper: the ensemble
+#: keeps room for it before the alignment, and D is the first of them [s]
+BOUNCE_SECONDS = 1.5e-3
+
+#: the top of the de-stress fitted for A: where the average is above this share of its
+#: maximum [1]
+TOP_LEVEL = 0.5
+
+#: smoothing of the average before A is found: a Gaussian of one sample's std, as the
+#: detector's default
+_SMOOTH = np.exp(-0.5 * np.arange(-4, 5) ** 2.0)
+_SMOOTH /= _SMOOTH.sum()
+
+
+def _smoothed(rows: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
+    """Rows convolved with :data:`_SMOOTH` ('same' length, zero beyond the ends)."""
+    out = np.zeros_like(rows)
+    r = _SMOOTH.size // 2
+    for k, w in enumerate(_SMOOTH):
+        shift = k - r
+        if shift >= 0:
+            out[:, :rows.shape[1] - shift] += w * rows[:, shift:]
+        else:
+            out[:, -shift:] += w * rows[:, :shift]
+    return out
+
+
+def _top(sm: npt.NDArray[np.float64], j: int, level: float) -> tuple[int, int]:
+    """The samples around the maximum ``j`` where ``sm`` stays above ``level`` times it."""
+    lo, hi = j, j
+    floor = level * sm[j]
+    while lo - 1 >= 0 and sm[lo - 1] >= floor:
+        lo -= 1
+    while hi + 1 < sm.size and sm[hi + 1] >= floor:
+        hi += 1
+    return lo, hi + 1
+
+
+def _vertex(sm: npt.NDArray[np.float64], j: int, span: tuple[int, int]) -> float:
+    """
+    Maximum of a quartic fitted by least squares to ``sm`` over ``span`` [samples].
+
+    The whole top of a broad de-stress times its maximum; the sample the noise raises
+    most does not. Where the top is under seven samples wide, ``j`` itself is returned.
+    """
+    lo, hi = max(span[0], 0), min(span[1], sm.size)
+    if hi - lo < 7:
+        return float(j)
+    u = np.arange(lo, hi) - j
+    p = np.polyfit(u, sm[lo:hi], 4)
+    grid = np.linspace(u[0], u[-1], 40 * (hi - lo) + 1)
+    return float(j + grid[int(np.argmax(np.polyval(p, grid)))])
+
+
+@dataclass(frozen=True)
+class EnsembleTiming:
+    """
+    A and D timed on the ensemble of aligned passages.
+
+    :param count: passages averaged [1].
+    :param tti_ad: A-to-D time of the average [s].
+    :param tti_boot: A-to-D times of the bootstrap averages [s].
+    :param destress_snr: height of the average's de-stress over its bootstrap spread [1].
+    :param impact: depth of the average's impact (high-passed) [m/s^2].
+    :param where: where A lies in its window (0 inside, 1 first sample, 2 last).
+    :param resolved: whether the events stand out of the ensemble's noise [bool].
+    :param mf_snr: a single passage's matched-filter signal-to-noise ratio, estimated
+        from the average's energy less its noise's, over the stream's noise [1].
+    :param aligned: share of the passages whose score exceeds the noise's
+        ``null_quantile`` score [1] (NaN untested).
+    """
+
+    count: int
+    tti_ad: float
+    tti_boot: npt.NDArray[np.float64]
+    destress_snr: float
+    impact: float
+    where: int
+    resolved: bool
+    aligned: float = math.nan
+    mf_snr: float = math.nan
+
+
+def _first_impact(z: npt.NDArray[np.float64], lo: int, hi: int, fraction: float,
+                  floor: float) -> int:
+    """
+    The first impact in ``z[lo:hi]``: its earliest local minimum at least ``fraction`` of
+    the deepest there deep, and deeper than ``floor``, as the detector takes D.
+    """
+    seg = z[lo:hi]
+    deepest = float(-seg.min())
+    need = max(fraction * deepest, floor)
+    mid = seg[1:-1]
+    cand = np.flatnonzero((mid <= seg[:-2]) & (mid < seg[2:]) & (-mid >= need)) + 1
+    return lo + int(cand[0] if cand.size else np.argmin(seg))
+
+
+def time_ensemble(segs: npt.ArrayLike, pre: int, fs: float,
+                  timer: Callable[..., tuple], window: tuple[float, float],
+                  spike: npt.ArrayLike, impact_fraction: float,
+                  settings: EnsembleSettings | None = None, noise: float = 0.0,
+                  scores: tuple[npt.ArrayLike, npt.ArrayLike] | None = None,
+                  search: int = 0, seed: int = 0) -> EnsembleTiming:
+    """
+    Time A and D on the average of aligned passages, with a bootstrap over them.
+
+    :param segs: passages ``(count, samples)``, each with its impact at column ``pre``
+        [m/s^2].
+    :param pre: column of the alignment [samples].
+    :param fs: sample rate [Hz].
+    :param timer: ``timer(y, i_d, t_min, t_max)`` returning the detector's
+        ``(t_d, v_d, ratio, t_a, v_a, where, top)`` (positions in samples of ``y``).
+    :param spike: the detector's spike filter (odd length): D is the first spike of the
+        average at least ``impact_fraction`` of its deepest deep.
+    :param impact_fraction: see ``spike`` [1].
+    :param window: possible A-to-D times ``(min, max)`` [s].
+    :param settings: tuning (bootstrap count, tests).
+    :param noise: robust noise std of the stream the passages come from [m/s^2] (0: the
+        impact's depth is not tested).
+    :param scores: the passages' ``(score, null)`` (:meth:`ImpactTracker.scores`); None:
+        the alignment is not tested.
+    :param search: samples of the tracker's search window per impact (0: the matched
+        filter's signal-to-noise ratio is not tested).
+    :param seed: seed of the resampling.
+    :returns: the timing.
+    """
+    s = settings or EnsembleSettings()
+    x = np.asarray(segs, dtype=np.float64)
+    if x.ndim != 2 or x.shape[0] == 0:
+        raise ValueError('time_ensemble needs a non-empty (count, samples) array')
+    n = x.shape[0]
+    mean = x.mean(axis=0)
+    rng = np.random.default_rng(seed)
+    counts = rng.multinomial(n, np.full(n, 1.0 / n), size=s.bootstrap)
+    boot = counts @ x / n
+    kern = np.asarray(spike, dtype=np.float64)
+    z = correlate1d(mean, kern, mode='constant')
+    zb = correlate1d(boot, kern, axis=1, mode='constant')
+    # D: the first impact near the alignment (which the matched filter puts on the
+    # passage's best match, often a deeper bounce), deeper than five of the average's
+    # noise stds (the bootstrap's spread of its spike-filtered samples)
+    floor = 5.0 * float(np.median(np.std(zb, axis=0)))
+    lo_d, hi_d = pre - int(math.ceil(BOUNCE_SECONDS * fs)) - 8, pre + 4
+    k = _first_impact(z, lo_d, hi_d, impact_fraction, floor)
+    t_d, v_d, _, t_a, v_a, where, top = timer(mean, k, *window)
+    j = int(round(t_a))
+    smooth = _smoothed(boot[:, j - _SMOOTH.size:j + _SMOOTH.size + 1])
+    spread = float(np.std(smooth[:, _SMOOTH.size]))
+    snr = float(top / spread) if spread > 0 else math.inf
+    # A of the average: the maximum of a quartic fitted to its top half (where that is
+    # at least seven samples wide; the detector's sub-sample maximum otherwise): a broad
+    # de-stress is timed by its whole top, not by the one sample the noise raises most
+    sm = _smoothed(mean[None, :])[0]
+    span = _top(sm, j, TOP_LEVEL)
+    fit = span[1] - span[0] >= 7 and s.fit_top
+    if fit:
+        t_a = _vertex(sm, j, span)
+    smb = _smoothed(boot) if fit else boot
+    tb = np.empty(s.bootstrap)
+    for b in range(s.bootstrap):
+        kb = _first_impact(zb[b], lo_d, hi_d, impact_fraction, floor)
+        bd, _, _, ba, _, _, _ = timer(boot[b], kb, *window)
+        if fit:
+            jb = int(round(ba))
+            ba = _vertex(smb[b], jb, (jb - j + span[0], jb - j + span[1]))
+        tb[b] = (bd - ba) / fs
+    tti = (t_d - t_a) / fs
+    share = math.nan
+    if scores is not None:
+        score, null = (np.asarray(v, dtype=np.float64) for v in scores)
+        share = float(np.mean(score > np.quantile(null, s.null_quantile))) \
+            if score.size and null.size else 0.0
+    aligned = scores is None or share >= s.min_aligned
+    mf_snr = math.nan
+    if noise > 0:
+        c = mean - mean.mean()
+        mf_snr = math.sqrt(max(float(c @ c) - c.size * noise ** 2 / n, 0.0)) / noise
+    if search > 1 and noise > 0:
+        aligned = aligned and mf_snr >= math.sqrt(2.0 * math.log(search)) + s.mf_margin
+    resolved = (n >= s.min_passages and where == 0 and snr >= s.destress_snr and tti > 0
+                and float(np.std(tb)) <= s.max_spread * tti and -mean[k] >= s.min_snr * noise
+                and aligned)
+    return EnsembleTiming(n, float(tti), tb, snr, float(-mean[k]), int(where), bool(resolved),
+                          share, mf_snr)
+
+
+class BallPassLine:
+    """
+    The outer race's ball-pass line in the squared envelope: are there periodic impacts?
+
+    The classic test of bearing diagnostics: impacts once a ball-pass period put a line
+    at the ball-pass frequency into the spectrum of the signal's squared envelope, whether
+    or not single impacts stand out of the noise. The squared high-passed signal is
+    averaged down to about ``rate`` and its last ``seconds`` kept; :meth:`line_db` gives
+    the spectrum's highest value near the ball-pass frequency (7% below it to 3% above:
+    the cage slips back) over the median of the band around it.
+
+    :param sample_rate: rate of the samples it is given [Hz].
+    :param rate: rate of the kept envelope [Hz] (rounded to a whole decimation).
+    :param seconds: envelope kept [s].
+    """
+
+    def __init__(self, sample_rate: float, rate: float = 4096.0, seconds: float = 10.0
+                 ) -> None:
+        self._down = max(int(round(sample_rate / rate)), 1)
+        self.rate = sample_rate / self._down
+        self._keep = int(seconds * self.rate)
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the envelope."""
+        self._env = np.zeros(0)
+        self._rest = np.zeros(0)
+
+    @property
+    def seconds(self) -> float:
+        """Envelope kept now [s]."""
+        return self._env.size / self.rate
+
+    def process(self, y: npt.NDArray[np.float64]) -> None:
+        """
+        Consume high-passed samples.
+
+        :param y: acceleration [m/s^2], consecutive with the previous ones.
+        """
+        x = np.concatenate([self._rest, np.asarray(y, dtype=np.float64) ** 2])
+        whole = x.size // self._down * self._down
+        self._rest = x[whole:]
+        if whole:
+            self._env = np.concatenate([self._env, x[:whole].reshape(-1, self._down)
+                                        .mean(axis=1)])[-self._keep:]
+
+    def line_db(self, ball_pass_hz: float) -> float:
+        """
+        Prominence of the ball-pass line [dB]; NaN with under 2 s of envelope.
+
+        :param ball_pass_hz: the outer race's ball-pass frequency at the speed [Hz].
+        :returns: ``10 log10`` of the peak near it over the median of
+            ``0.5-1.5`` times it (without the peak's own band).
+        """
+        n = self._env.size
+        if n < 2.0 * self.rate or not 0.0 < 1.5 * ball_pass_hz < 0.5 * self.rate:
+            return math.nan
+        e = self._env - self._env.mean()
+        spec = np.abs(np.fft.rfft(e * np.hanning(n))) ** 2
+        f = np.fft.rfftfreq(n, 1.0 / self.rate)
+        band = (f >= 0.93 * ball_pass_hz) & (f <= 1.03 * ball_pass_hz)
+        around = (f >= 0.5 * ball_pass_hz) & (f <= 1.5 * ball_pass_hz) & ~band
+        if not band.any() or around.sum() < 8:
+            return math.nan
+        ref = float(np.median(spec[around]))
+        return 10.0 * math.log10(max(float(spec[band].max()), 1e-300) / max(ref, 1e-300))
