@@ -42,6 +42,7 @@ import itertools
 import os
 
 import numpy as np
+from spall_estimator.detection.ensemble import EnsembleSettings
 from spall_estimator.detection.equaliser import EqualiserSettings
 from spall_estimator.estimation.estimator import SpallEstimator, timing_model
 from spall_estimator.physics.bearing import Bearing
@@ -139,6 +140,25 @@ def pheno_signal(width, mass, hz, seconds, fs, chain):
     return x, [hz] * (x.size // 1024), flat
 
 
+def impact_peak(flat, fs, bearing, load, speeds):
+    """
+    Impact peak of a clean signal [m/s^2], the reference of the noise levels.
+
+    The acceleration extreme at D, median over the passages the detector finds without
+    the equaliser, or the depth of the impact's sharp part where that is larger; the
+    deepest trough where no ball flies.
+    """
+    probe = SpallEstimator(bearing, fs, load, window_passes=10_000,
+                           equaliser=EqualiserSettings(enabled=False),
+                           ensemble=EnsembleSettings(enabled=False))
+    for j, k in enumerate(range(0, flat.size - 1023, 1024)):
+        probe.process(flat[k:k + 1024], k / fs, speeds[j])
+    at_d = [np.abs(flat[max(i - 1, 0):i + 2]).max()
+            for i in (int(round(p.t_d * fs)) for p in probe.passes)]
+    return max(float(np.median(at_d)), probe.estimate().impact_peak) if at_d \
+        else float(-flat.min())
+
+
 def run_chain_case(case):
     """One run of the chain grid: clean and noisy, default method."""
     width, mass, hz, seconds, cache, fs, name, source, equalise = case
@@ -176,6 +196,86 @@ def run_chain_case(case):
                      'modes_hz': ' '.join(f'{m.frequency:.0f}' for m in e.chain_modes),
                      'sharpness': e.sharpness})
     return rows
+
+
+#: flags that withhold or qualify an estimate in the noise grid
+NOISE_HONEST = ('noise_unresolved', 'few_passes', 'chain_not_equalised', 'low_detection_rate')
+
+
+def run_noise_case(case):
+    """One run of the noise grid: white noise at each impact-to-noise ratio."""
+    width, mass, hz, seconds, cache, fs, name, source, ratios = case
+    chain = CHAINS.get(name, {})
+    bearing = Bearing(inner_mass=mass)
+    load = mass * bearing.gravity
+    if source == 'pheno':
+        x, speeds, flat = pheno_signal(width, mass, hz, seconds, fs, chain)
+    else:
+        x, speeds, flat = chain_signal(width, mass, hz, seconds, cache, fs, chain)
+    peak = impact_peak(flat, fs, bearing, load, speeds)
+    rng = np.random.default_rng(int(width * 1e6) + int(mass) * 7 + int(hz) + 1)
+    white = rng.normal(0.0, 1.0, x.size)
+    rows = []
+    for ratio in ratios:
+        est = SpallEstimator(bearing, fs, load, window_passes=10_000)
+        sig = x + white * (peak / ratio)
+        for j, k in enumerate(range(0, sig.size - 1023, 1024)):
+            est.process(sig[k:k + 1024], k / fs, speeds[j])
+        e = est.estimate()
+        rows.append({'chain': name, 'source': source, 'ratio': ratio, 'rate': fs,
+                     'width_mm': width * 1e3, 'mass_kg': mass, 'shaft_hz': hz,
+                     'estimate_mm': e.width * 1e3,
+                     'error_pct': 100.0 * (e.width / width - 1.0),
+                     'ci_low_mm': e.ci[0] * 1e3, 'ci_high_mm': e.ci[1] * 1e3,
+                     'n_passes': e.n_passes, 'basis': e.basis, 'snr': e.snr,
+                     'line_db': e.line_db, 'flags': ' '.join(e.flags)})
+    return rows
+
+
+def noise_main(args) -> None:
+    """Run the noise grid (issue 16) and print its table."""
+    ratios = [float(v) for v in args.noise_ratios.split(',')]
+    names = (args.chain or 'flat').split(',')
+    for name in names:
+        if name != 'flat' and name not in CHAINS:
+            raise SystemExit(f'unknown chain {name!r}: use flat or one of {", ".join(CHAINS)}')
+    if args.source == 'pheno':
+        grid = [(w, m, s) for w in (1e-3, 1.5e-3, 2e-3, 3e-3, 4.5e-3)
+                for m, s in ((14.37, 10.0), (14.37, 20.0), (40.0, 20.0), (110.0, 40.0))]
+    else:
+        grid = list(itertools.product(WIDTHS, MASSES, SPEEDS))
+    cases = [(w, m, s, args.seconds, args.cache, args.sample_rate, name, args.source, ratios)
+             for name in names for w, m, s in grid]
+    with ProcessPoolExecutor(max_workers=args.workers) as pool:
+        rows = [r for batch in pool.map(run_noise_case, cases) for r in batch]
+    if args.csv:
+        with open(args.csv, 'w', newline='') as f:
+            writer = csv.DictWriter(f, fieldnames=list(rows[0]))
+            writer.writeheader()
+            writer.writerows(rows)
+    print(f'noise grid, source {args.source}, {len(grid)} runs of {args.seconds:g} s per chain '
+          f'at {args.sample_rate:g} Hz, method polar-exact; white noise of std impact peak / '
+          'ratio. "width": runs with a width (a below_lower_bound claim scores as in the main '
+          'table); "withheld": no width (noise_unresolved, few_passes); "qualified": a width '
+          'with chain_not_equalised or low_detection_rate; "bad": a width more than 5% off '
+          'with neither')
+    print(f'{"chain":<16}{"ratio":>6}{"width":>7}{"ensemble":>9}{"mean |err| %":>13}'
+          f'{"<=3%":>6}{"<=5%":>6}{"max |err| %":>12}{"withheld":>9}{"qualified":>10}'
+          f'{"bad":>5}{"median snr":>11}')
+    for name in names:
+        for ratio in ratios:
+            sel = [r for r in rows if r['chain'] == name and r['ratio'] == ratio]
+            have = [r for r in sel if np.isfinite(r['estimate_mm'])]
+            errs = np.array([claim_error(r) for r in have]) if have else np.zeros(0)
+            qualified = [any(f in r['flags'] for f in NOISE_HONEST) for r in have]
+            bad = sum(e > 5.0 and not q for e, q in zip(errs, qualified))
+            snr = np.nanmedian([r['snr'] for r in sel]) if sel else np.nan
+            mean = f'{errs.mean():.2f}' if errs.size else '-'
+            worst = f'{errs.max():.2f}' if errs.size else '-'
+            print(f'{name:<16}{ratio:>6g}{len(have):>7}'
+                  f'{sum(r["basis"] == "ensemble" for r in have):>9}{mean:>13}'
+                  f'{int((errs <= 3.0).sum()):>6}{int((errs <= 5.0).sum()):>6}{worst:>12}'
+                  f'{len(sel) - len(have):>9}{sum(qualified):>10}{bad:>5}{snr:>11.2f}')
 
 
 def chain_main(args) -> None:
@@ -291,7 +391,14 @@ def main() -> None:
                         help='signal source of the chain grid (default general)')
     parser.add_argument('--no-equalise', action='store_true',
                         help='chain grid without the blind equaliser (for comparison)')
+    parser.add_argument('--noise-ratios', default=None, metavar='R,R,...',
+                        help='run the noise grid (issue 16) at these impact-to-noise ratios '
+                        '(impact peak over the white noise std), through flat or the '
+                        '--chain names (default flat)')
     args = parser.parse_args()
+    if args.noise_ratios:
+        noise_main(args)
+        return
     if args.chain:
         chain_main(args)
         return

@@ -263,6 +263,10 @@ ESTIMATOR_PARAMS: tuple[ParamSpec, ...] = (
     ParamSpec('detector.equalise', bool, "Undo the measurement chain's resonances (a "
               'housing or mount ringing at 2-20 kHz) by the blind modal equaliser before '
               'timing A and D (a flat sensor passes unchanged).', read_only=True),
+    ParamSpec('detector.ensemble', bool, 'Where single passages drown in noise (fewer than '
+              'half of the ball passes resolved), follow the impacts from period to period, '
+              'align the passages on them and time A and D on their average (up to 1000 '
+              'passages; window.seconds applies).', read_only=True),
     ParamSpec('hardware_id', str, 'Identifier of the monitored bearing.', read_only=True),
     ParamSpec('qos.reliability', str, "Reliability of the accel subscription: 'reliable' "
               "or 'best_effort'.", choices=('reliable', 'best_effort'), read_only=True),
@@ -283,6 +287,6 @@ ESTIMATOR_DEFAULTS = {'sample_rate': 51200.0, 'speed.source': 'joint_states',
                       'window.passes': 100, 'window.seconds': 0.0,
                       'health.warn_width': 0.001,
                       'health.error_width': 0.003, 'detector.impact_sharpness': 0.7,
-                      'detector.equalise': True,
+                      'detector.equalise': True, 'detector.ensemble': True,
                       'hardware_id': 'bearing',
                       'qos.reliability': 'reliable'}

@@ -27,6 +27,7 @@ from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
 from rcl_interfaces.srv import SetParameters
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
+from spall_estimator.estimation.estimator import SpallEstimator
 from spall_estimator.nodes.common import frame_message
 from spall_estimator.physics.bearing import Bearing
 from spall_estimator.simulation.simulator import BearingSimulator
@@ -93,6 +94,44 @@ def test_simulator_to_estimator_end_to_end(node, ros_env):
     assert status.level == DiagnosticStatus.WARN
     stream = {kv.key: kv.value for kv in diag['spall_estimator: Input stream'].values}
     assert stream['Dropped frames (seq gaps)'] == '0'
+
+
+def test_noisy_stream_gets_an_estimate_within_ten_seconds(node, ros_env):
+    # white noise of std a third of the impact peak (issue 16): single passages drown, the
+    # ensemble of aligned passages must give the width within 10 s of stream
+    bearing = Bearing()
+    clean = BearingSimulator(bearing, 2e-3, 20.0, bearing.inner_ring_weight).read(102400)
+    probe = SpallEstimator(bearing, 51200.0, bearing.inner_ring_weight)
+    for k in range(0, clean.size - 1023, 1024):
+        probe.process(clean[k:k + 1024], k / 51200.0, 20.0)
+    peak = float(np.median([np.abs(clean[int(round(p.t_d * 51200.0)) - 1:
+                                          int(round(p.t_d * 51200.0)) + 2]).max()
+                            for p in probe.passes]))
+    widths, frames = [], []
+    node.create_subscription(Float64, 'spall/width',
+                             lambda m: widths.append((m.data, len(frames))), 10)
+    node.create_subscription(Float64MultiArray, 'accel', lambda m: frames.append(m.data[3]), QOS)
+    diag = diagnostics_listener(node)
+    est = start('estimator', ros_env)
+    sim = start('simulator', ros_env, '-p', 'spall.width:=0.002', '-p',
+                f'noise.std:={peak / 3.0:.6g}')
+    try:
+        assert spin_until(node, lambda: widths, 14.0)
+
+        def basis():
+            st = diag.get('spall_estimator: Spall estimate')
+            return st is not None and {kv.key: kv.value for kv in st.values}.get(
+                'Estimate basis') == 'ensemble'
+        # (the status is published once a second: the next one after the width)
+        assert spin_until(node, basis, 3.0)
+    finally:
+        stop(sim)
+        stop(est)
+    width, at_frame = widths[0]
+    assert at_frame * 1024 / 51200.0 <= 10.0
+    assert abs(width / 2e-3 - 1) < 0.05
+    values = {kv.key: kv.value for kv in diag['spall_estimator: Spall estimate'].values}
+    assert 1.5 < float(values['Impact-to-noise ratio']) < 4.0
 
 
 def test_estimator_fed_by_a_test_publisher(node, ros_env):

@@ -30,6 +30,7 @@ import numpy as np
 
 from spall_estimator.cli.common import add_config_argument, operating_point
 from spall_estimator.detection.detector import DetectorSettings
+from spall_estimator.detection.ensemble import EnsembleSettings
 from spall_estimator.detection.equaliser import EqualiserSettings
 from spall_estimator.errors import BagError, ConfigError
 from spall_estimator.estimation.estimator import DEFAULT_METHOD, ESTIMATOR_METHODS
@@ -64,6 +65,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--no-equalise', action='store_true',
                         help="do not undo the measurement chain's resonances (housing, mount) "
                         'by the blind modal equaliser before timing A and D')
+    parser.add_argument('--no-ensemble', action='store_true',
+                        help='do not fall back to the ensemble of aligned passages where '
+                        'single passages drown in noise')
     parser.add_argument('--json', action='store_true', help='print one JSON object')
 
 
@@ -139,7 +143,8 @@ def run(args: argparse.Namespace) -> int:
             est = SpallEstimator(config.bearing, rate, load, method=args.method,
                                  window_passes=window, window_seconds=args.window_seconds,
                                  settings=DetectorSettings(impact_sharpness=sharpness),
-                                 equaliser=EqualiserSettings(enabled=not args.no_equalise))
+                                 equaliser=EqualiserSettings(enabled=not args.no_equalise),
+                                 ensemble=EnsembleSettings(enabled=not args.no_ensemble))
             feeder = _Feeder(est)
         if item.sample_rate != rate:
             bad += 1
@@ -163,6 +168,7 @@ def run(args: argparse.Namespace) -> int:
         'damage': reader.damage, 'truth': reader.truth,
         'chain_modes_hz': [m.frequency for m in e.chain_modes],
         'impact_sharpness': _num(e.sharpness),
+        'snr': _num(e.snr), 'ball_pass_line_db': _num(e.line_db), 'basis': e.basis,
         'passes': [{'t_a': p.t_a, 't_d': p.t_d, 'tti_s': p.tti_ad, 'width_m': p.width,
                     'flags': list(p.flags)} for p in passes],
     }
@@ -185,13 +191,17 @@ def _summary(args: argparse.Namespace, r: dict) -> None:
     if r['n_bad_frames'] or r['n_gaps']:
         print(f'  {r["n_bad_frames"]} malformed frames skipped, {r["n_gaps"]} gaps')
     if r['width_m'] is None:
+        snr = f', impact-to-noise ratio {r["snr"]:.2g}' if r['snr'] is not None else ''
         print(f'  no estimate: {r["n_passes"]} passages, {r["n_rejected"]} rejected, '
-              f'flags {", ".join(r["flags"]) or "none"}')
+              f'flags {", ".join(r["flags"]) or "none"}{snr}')
         return
     lo, hi = r['width_ci_m']
     tti = f'{r["tti_s"] * 1e3:.4f} ms' if r['tti_s'] is not None else 'none resolved'
     print(f'  spall width {r["width_m"] * 1e3:.4f} mm (95% interval {lo * 1e3:.4f}-'
           f'{hi * 1e3:.4f} mm, {r["method"]}), A-to-D {tti}')
+    if r['basis'] == 'ensemble':
+        print(f'  from the ensemble of {r["n_passes"]} aligned passages (single passages '
+              f'drown in noise; impact-to-noise ratio {r["snr"]:.2g})')
     if r['chain_modes_hz']:
         print('  measurement chain equalised: modes at '
               + ', '.join(f'{f:.0f}' for f in r['chain_modes_hz']) + ' Hz')

@@ -272,7 +272,7 @@ class EventDetector:
 
     @property
     def fresh(self) -> tuple[int, npt.NDArray[np.float64]]:
-        """The samples the last frame completed through the high-pass: ``(index, samples)``."""
+        """Give the samples the last frame completed through the high-pass: (index, samples)."""
         return self._fresh
 
     def time_events(self, y: npt.NDArray[np.float64], i_d: int, t_min: float, t_max: float

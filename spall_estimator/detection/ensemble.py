@@ -89,6 +89,9 @@ class EnsembleSettings:
         the highest that noise reaches in the tracker's search window (about
         ``sqrt(2 ln(samples))``) by this much [1], so the passages can be aligned one by
         one.
+    :param null_factor: the average's impact must be this many times deeper than the
+        spike of its counterparts without an impact (:meth:`ImpactTracker.null_passages`)
+        [1].
     """
 
     enabled: bool = True
@@ -108,6 +111,7 @@ class EnsembleSettings:
     null_quantile: float = 0.99
     min_aligned: float = 0.8
     mf_margin: float = 2.5
+    null_factor: float = 1.5
 
     def __post_init__(self) -> None:
         """Check the values."""
@@ -191,6 +195,7 @@ class ImpactTracker:
         self._post = 0
         self._ref_hz = math.nan
         self._segs = np.zeros((0, 0))
+        self._nulls = np.zeros((0, 0))
         self._seg_t = np.zeros(0)
         self._seg_score = np.zeros(0)
         self._seg_null = np.zeros(0)
@@ -222,7 +227,7 @@ class ImpactTracker:
 
     @property
     def window(self) -> int:
-        """Samples of the search window for each impact (0 before the first search) [1]."""
+        """Give the samples of the search window per impact (0 before the first search)."""
         return self._window
 
     @property
@@ -232,7 +237,7 @@ class ImpactTracker:
 
     @property
     def pre(self) -> int:
-        """Samples kept before each impact [1]."""
+        """Give the samples kept before each impact [1]."""
         return self._pre
 
     @property
@@ -242,7 +247,7 @@ class ImpactTracker:
 
     def passages(self, since: float = -math.inf) -> npt.NDArray[np.float64]:
         """
-        The aligned passages, oldest first.
+        Give the aligned passages, oldest first.
 
         :param since: only those whose impact is at or after this stream time [s].
         :returns: array ``(count, pre + post)`` [m/s^2]; the impact at column ``pre``.
@@ -258,6 +263,20 @@ class ImpactTracker:
     def _order(self) -> npt.NDArray[np.int64]:
         n = self._count
         return (np.arange(n) + (self._head - n)) % max(self._segs.shape[0], 1)
+
+    def null_passages(self, since: float = -math.inf) -> npt.NDArray[np.float64]:
+        """
+        Give the signal half a period after each impact, aligned on its best score there.
+
+        Noise aligned on its own extremes averages to a spike of its own (the
+        Einstein-from-noise effect): these are the passages' counterparts without an
+        impact, aligned the same way, whose average shows how deep that spike is.
+
+        :param since: only those whose impact is at or after this stream time [s].
+        :returns: array ``(count, pre + post)`` [m/s^2].
+        """
+        order = self._order()
+        return self._nulls[order[self._seg_t[order] >= since]]
 
     def times(self) -> npt.NDArray[np.float64]:
         """Stream times of the ensemble's impacts, oldest first [s]."""
@@ -299,6 +318,7 @@ class ImpactTracker:
             self._post = int(math.ceil(self.settings.post_seconds * self.fs)) + 16
             cap = self.settings.max_passages
             self._segs = np.zeros((cap, self._pre + self._post))
+            self._nulls = np.zeros((cap, self._pre + self._post))
             self._seg_t = np.full(cap, -math.inf)
             self._seg_score = np.zeros(cap)
             self._seg_null = np.zeros(cap)
@@ -372,18 +392,20 @@ class ImpactTracker:
             i = t + b0
             lo = t - self._pre
             mid = t + int(0.5 * period)
-            if lo >= 0 and t + self._post <= self._y.size and mid + half < self._score.size:
-                null = float(self._score[mid - half:mid + half + 1].max())
+            if lo >= 0 and mid + half + self._post < self._score.size:
+                u = mid - half + int(np.argmax(self._score[mid - half:mid + half + 1]))
                 self._keep(self._y[lo:t + self._post], self._origin + i / self.fs,
-                           float(self._score[t]), null)
+                           float(self._score[t]), float(self._score[u]),
+                           self._y[u - self._pre:u + self._post])
             if self._last > 0 and abs(i - self._last - period) < 0.25 * period:
                 self._spacings = (self._spacings + [(i - self._last) / nominal])[-64:]
             self._last = i
 
-    def _keep(self, seg: npt.NDArray[np.float64], t: float, score: float, null: float
-              ) -> None:
+    def _keep(self, seg: npt.NDArray[np.float64], t: float, score: float, null: float,
+              null_seg: npt.NDArray[np.float64]) -> None:
         cap = self._segs.shape[0]
         self._segs[self._head % cap] = seg
+        self._nulls[self._head % cap] = null_seg
         self._seg_t[self._head % cap] = t
         self._seg_score[self._head % cap] = score
         self._seg_null[self._head % cap] = null
@@ -443,7 +465,7 @@ def _smoothed(rows: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
 
 
 def _top(sm: npt.NDArray[np.float64], j: int, level: float) -> tuple[int, int]:
-    """The samples around the maximum ``j`` where ``sm`` stays above ``level`` times it."""
+    """Give the samples around the maximum ``j`` where ``sm`` stays above ``level`` of it."""
     lo, hi = j, j
     floor = level * sm[j]
     while lo - 1 >= 0 and sm[lo - 1] >= floor:
@@ -483,6 +505,10 @@ class EnsembleTiming:
     :param resolved: whether the events stand out of the ensemble's noise [bool].
     :param mf_snr: a single passage's matched-filter signal-to-noise ratio, estimated
         from the average's energy less its noise's, over the stream's noise [1].
+    :param null_depth: depth of the spike that noise aligned the same way averages to
+        [m/s^2] (NaN untested).
+    :param sharpness: the average's impact seen through the detector's narrow filter over
+        through its spike filter [1] (see ``DetectorSettings.impact_sharpness``).
     :param aligned: share of the passages whose score exceeds the noise's
         ``null_quantile`` score [1] (NaN untested).
     """
@@ -496,19 +522,25 @@ class EnsembleTiming:
     resolved: bool
     aligned: float = math.nan
     mf_snr: float = math.nan
+    null_depth: float = math.nan
+    sharpness: float = math.nan
 
 
-def _first_impact(z: npt.NDArray[np.float64], lo: int, hi: int, fraction: float,
-                  floor: float) -> int:
+def _first_impact(y: npt.NDArray[np.float64], z: npt.NDArray[np.float64], lo: int, hi: int,
+                  fraction: float, floor: float) -> int:
     """
-    The first impact in ``z[lo:hi]``: its earliest local minimum at least ``fraction`` of
-    the deepest there deep, and deeper than ``floor``, as the detector takes D.
+    Find the first impact in ``z[lo:hi]``, as the detector takes D.
+
+    It is the earliest local minimum of the spike-filtered ``z`` at least ``fraction`` of
+    the deepest there deep, deeper than ``floor``, where the acceleration ``y`` falls (the
+    impact strikes the ring downwards; the flank of a narrow de-stress is no impact).
     """
     seg = z[lo:hi]
     deepest = float(-seg.min())
     need = max(fraction * deepest, floor)
     mid = seg[1:-1]
-    cand = np.flatnonzero((mid <= seg[:-2]) & (mid < seg[2:]) & (-mid >= need)) + 1
+    falls = y[lo + 1:hi - 1] < y[lo - 1:hi - 3]
+    cand = np.flatnonzero((mid <= seg[:-2]) & (mid < seg[2:]) & (-mid >= need) & falls) + 1
     return lo + int(cand[0] if cand.size else np.argmin(seg))
 
 
@@ -517,7 +549,8 @@ def time_ensemble(segs: npt.ArrayLike, pre: int, fs: float,
                   spike: npt.ArrayLike, impact_fraction: float,
                   settings: EnsembleSettings | None = None, noise: float = 0.0,
                   scores: tuple[npt.ArrayLike, npt.ArrayLike] | None = None,
-                  search: int = 0, seed: int = 0) -> EnsembleTiming:
+                  search: int = 0, nulls: npt.ArrayLike | None = None,
+                  seed: int = 0) -> EnsembleTiming:
     """
     Time A and D on the average of aligned passages, with a bootstrap over them.
 
@@ -538,6 +571,9 @@ def time_ensemble(segs: npt.ArrayLike, pre: int, fs: float,
         the alignment is not tested.
     :param search: samples of the tracker's search window per impact (0: the matched
         filter's signal-to-noise ratio is not tested).
+    :param nulls: the passages' counterparts without an impact
+        (:meth:`ImpactTracker.null_passages`); None: the impact is not tested against the
+        spike that aligning noise makes.
     :param seed: seed of the resampling.
     :returns: the timing.
     """
@@ -558,8 +594,8 @@ def time_ensemble(segs: npt.ArrayLike, pre: int, fs: float,
     # noise stds (the bootstrap's spread of its spike-filtered samples)
     floor = 5.0 * float(np.median(np.std(zb, axis=0)))
     lo_d, hi_d = pre - int(math.ceil(BOUNCE_SECONDS * fs)) - 8, pre + 4
-    k = _first_impact(z, lo_d, hi_d, impact_fraction, floor)
-    t_d, v_d, _, t_a, v_a, where, top = timer(mean, k, *window)
+    k = _first_impact(mean, z, lo_d, hi_d, impact_fraction, floor)
+    t_d, v_d, sharpness, t_a, v_a, where, top = timer(mean, k, *window)
     j = int(round(t_a))
     smooth = _smoothed(boot[:, j - _SMOOTH.size:j + _SMOOTH.size + 1])
     spread = float(np.std(smooth[:, _SMOOTH.size]))
@@ -575,7 +611,7 @@ def time_ensemble(segs: npt.ArrayLike, pre: int, fs: float,
     smb = _smoothed(boot) if fit else boot
     tb = np.empty(s.bootstrap)
     for b in range(s.bootstrap):
-        kb = _first_impact(zb[b], lo_d, hi_d, impact_fraction, floor)
+        kb = _first_impact(boot[b], zb[b], lo_d, hi_d, impact_fraction, floor)
         bd, _, _, ba, _, _, _ = timer(boot[b], kb, *window)
         if fit:
             jb = int(round(ba))
@@ -594,16 +630,23 @@ def time_ensemble(segs: npt.ArrayLike, pre: int, fs: float,
         mf_snr = math.sqrt(max(float(c @ c) - c.size * noise ** 2 / n, 0.0)) / noise
     if search > 1 and noise > 0:
         aligned = aligned and mf_snr >= math.sqrt(2.0 * math.log(search)) + s.mf_margin
+    null_depth = math.nan
+    if nulls is not None:
+        nm = np.asarray(nulls, dtype=np.float64)
+        if nm.ndim == 2 and nm.shape[0] and nm.shape[1] == x.shape[1]:
+            nm = nm.mean(axis=0)
+            null_depth = float(-nm[pre - 3:pre + 4].min())
+            aligned = aligned and -mean[k] >= s.null_factor * max(null_depth, 0.0)
     resolved = (n >= s.min_passages and where == 0 and snr >= s.destress_snr and tti > 0
                 and float(np.std(tb)) <= s.max_spread * tti and -mean[k] >= s.min_snr * noise
                 and aligned)
     return EnsembleTiming(n, float(tti), tb, snr, float(-mean[k]), int(where), bool(resolved),
-                          share, mf_snr)
+                          share, mf_snr, null_depth, float(sharpness))
 
 
 class BallPassLine:
     """
-    The outer race's ball-pass line in the squared envelope: are there periodic impacts?
+    The outer race's ball-pass line in the squared envelope: impacts repeat or not.
 
     The classic test of bearing diagnostics: impacts once a ball-pass period put a line
     at the ball-pass frequency into the spectrum of the signal's squared envelope, whether

@@ -373,6 +373,7 @@ class SpallEstimator:
         # (time [s], unresolvable or not) of the latest passages, rejected ones included
         self._recent: deque[tuple[float, bool]] = deque(maxlen=int(window_passes))
         self.n_rejected = 0
+        self._n_found = 0
         self.rejections: deque[Rejection] = deque(maxlen=100)
         self._flags: set[str] = set()
         if self.sample_rate < MIN_VALIDATED_RATE:
@@ -519,6 +520,7 @@ class SpallEstimator:
         if found:
             self._quiet_since = self._stream_end
         self.n_rejected += len(rejected)
+        self._n_found += len(found)
         self.rejections.extend(rejected)
         self._recent.extend(sorted([(r.t, r.reason in UNRESOLVED) for r in rejected]
                                    + [(p.t_d, False) for p in found]))
@@ -537,6 +539,12 @@ class SpallEstimator:
             while self._recent and self._recent[0][0] < oldest:
                 self._recent.popleft()
         return out
+
+    @property
+    def revision(self) -> int:
+        """Count that changes whenever the estimate may have: new passages or ensemble [1]."""
+        return self._n_found + self.n_rejected + 1000003 * (
+            self._tracker.total // ENSEMBLE_EVERY)
 
     @property
     def passes(self) -> list[PassageEstimate]:
@@ -601,7 +609,7 @@ class SpallEstimator:
 
     def _ensemble(self) -> tuple[EnsembleTiming | None, float]:
         """
-        The ensemble's timing and the ball-pass line [dB].
+        Give the ensemble's timing and the ball-pass line [dB].
 
         Both are recomputed every :data:`ENSEMBLE_EVERY` passages.
         """
@@ -623,20 +631,30 @@ class SpallEstimator:
                                    self._detector.spike_kernel,
                                    self._detector.settings.impact_fraction, tr.settings,
                                    noise=self._detector.noise or 0.0,
-                                   scores=tr.scores(since), search=tr.window)
+                                   scores=tr.scores(since), search=tr.window,
+                                   nulls=tr.null_passages(since))
         line = self._line.line_db(self.bearing.ball_pass_frequency_outer(self._speed_hz))
         self._ens = (key, timing, line)
         return timing, line
 
     def _ensemble_estimate(self, ens: EnsembleTiming, flags: set[str], chain: dict
                            ) -> Estimate:
-        """The estimate from the ensemble: its width, the bootstrap's 95% interval."""
+        """Give the estimate from the ensemble: its width, the bootstrap's 95% interval."""
         model = self._model(self._speed_hz)
+        flags.discard(FLAG_LOW_DETECTION)
+        flags.discard(FLAG_FEW)
+        if ens.sharpness < self._detector.settings.impact_sharpness and \
+                ens.tti_ad <= self._corner_tti(self._speed_hz):
+            # as for a single passage: a broad spike this soon after A is the corner of the
+            # re-loading, the ball does not fly (or too briefly to time)
+            flags.add(FLAG_BELOW_BOUND)
+            bound = model.lower_bound
+            return Estimate(bound, (0.0, bound), ens.tti_ad, ens.count, self.n_rejected,
+                            self.method, tuple(sorted(flags)), self._impact_peak(),
+                            basis=BASIS_ENSEMBLE, **chain)
         width, wflags = model.width(ens.tti_ad)
         boot, _ = model.widths_of(ens.tti_boot)
         lo, hi = np.percentile(boot, [2.5, 97.5]) if boot else (width, width)
-        flags.discard(FLAG_LOW_DETECTION)
-        flags.discard(FLAG_FEW)
         flags.update(wflags)
         # the ensemble's impact is an average of aligned spikes: its sharpness is not
         # the single impacts', so only the equaliser's own verdict stands

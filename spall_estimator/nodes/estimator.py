@@ -38,9 +38,11 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from spall_estimator.config import bearing_from_parameters
 from spall_estimator.detection.detector import DetectorSettings
+from spall_estimator.detection.ensemble import EnsembleSettings
 from spall_estimator.detection.equaliser import EqualiserSettings
 from spall_estimator.errors import FrameError
-from spall_estimator.estimation.estimator import FLAG_BELOW_BOUND, SpallEstimator
+from spall_estimator.estimation.estimator import FLAG_BELOW_BOUND, FLAG_FEW, FLAG_LOW_DETECTION
+from spall_estimator.estimation.estimator import FLAG_NOISE, SpallEstimator
 from spall_estimator.nodes.common import check_update, declare_bearing_node, decode_message
 from spall_estimator.nodes.common import spin_node
 from spall_estimator.parameters import ESTIMATOR_DEFAULTS, ESTIMATOR_PARAMS, OPERATING_PARAMS
@@ -51,6 +53,11 @@ OK, WARN, ERROR, STALE = (DiagnosticStatus.OK, DiagnosticStatus.WARN, Diagnostic
 STALE_AFTER_S = 2.0
 SPEED_MAX_AGE_S = 1.0
 
+
+#: flags under which spall/width is not published: the width rests on too few passages, or
+#: on the few a noisy stream lets through (BENCHMARKS.md, issue 16: 25% off at an
+#: impact-to-noise ratio of 3)
+UNTRUSTED = frozenset((FLAG_FEW, FLAG_LOW_DETECTION))
 
 class SpallEstimatorNode(Node):
     """Estimates the outer-race spall width from the acceleration frames."""
@@ -67,7 +74,8 @@ class SpallEstimatorNode(Node):
             self.bearing, c['sample_rate'], c['radial_load'], method=c['method'],
             window_passes=c['window.passes'], window_seconds=c['window.seconds'],
             settings=DetectorSettings(impact_sharpness=c['detector.impact_sharpness']),
-            equaliser=EqualiserSettings(enabled=c['detector.equalise']))
+            equaliser=EqualiserSettings(enabled=c['detector.equalise']),
+            ensemble=EnsembleSettings(enabled=c['detector.ensemble']))
         self.add_on_set_parameters_callback(self._on_set)
         rel = (ReliabilityPolicy.RELIABLE if c['qos.reliability'] == 'reliable'
                else ReliabilityPolicy.BEST_EFFORT)
@@ -83,6 +91,7 @@ class SpallEstimatorNode(Node):
         self.create_timer(1.0, self._publish_diagnostics)
         # stream bookkeeping
         self.frames = 0
+        self._revision = -1
         self.dropped = 0
         self.bad = 0
         self.rate_mismatch = 0
@@ -208,9 +217,13 @@ class SpallEstimatorNode(Node):
         passes = self.core.process(frame.samples, frame.t0, self._shaft_hz(frame.t0))
         for p in passes:
             self.tti_pub.publish(Float64(data=float(p.tti_ad)))
-        if passes:
+        if self.core.revision != self._revision:
+            # new passages, or a new timing of the ensemble
+            self._revision = self.core.revision
             est = self.core.estimate()
-            if math.isfinite(est.width):
+            # a width from a handful of passages, or from the few a noisy stream lets
+            # through, is not published (diagnostics still show it, flagged)
+            if math.isfinite(est.width) and not UNTRUSTED.intersection(est.flags):
                 self.width_pub.publish(Float64(data=float(est.width)))
 
     # ----------------------------------------------------------- diagnostics
@@ -263,6 +276,12 @@ class SpallEstimatorNode(Node):
                 else OK
             st.message = 'no spall passages detected' if st.level == OK else \
                 'cannot estimate: ' + ', '.join(f for f in flags if f != 'few_passes')
+            if FLAG_NOISE in flags and st.level == OK:
+                # impacts repeat at the ball-pass period but are too weak to time: a spall
+                # may be there, this sensor cannot size it
+                st.level = WARN
+                st.message = ('impacts at the ball-pass frequency, too weak to time '
+                              f'(impact-to-noise ratio {e.snr:.2g})')
         else:
             st.level = ERROR if e.width >= self.cfg['health.error_width'] else \
                 WARN if e.width >= self.cfg['health.warn_width'] else OK
@@ -286,6 +305,9 @@ class SpallEstimatorNode(Node):
             ('Radial load (N)', f"{self.cfg['radial_load']:g}"),
             ('Chain modes (Hz)', ' '.join(f'{m.frequency:.0f}' for m in e.chain_modes)),
             ('Impact sharpness', f'{e.sharpness:.2f}' if math.isfinite(e.sharpness) else ''),
+            ('Impact-to-noise ratio', f'{e.snr:.3g}' if math.isfinite(e.snr) else ''),
+            ('Ball-pass line (dB)', f'{e.line_db:.1f}' if math.isfinite(e.line_db) else ''),
+            ('Estimate basis', e.basis),
         ])
         return st
 

@@ -1,0 +1,202 @@
+# Copyright 2026 spall_estimator maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""Estimates from noisy streams: the impact tracker and the ensemble of passages (issue 16)."""
+
+import math
+
+import numpy as np
+from numpy.testing import assert_allclose
+import pytest
+from spall_estimator.detection.detector import EventDetector
+from spall_estimator.detection.ensemble import BallPassLine, EnsembleSettings, ImpactTracker
+from spall_estimator.detection.ensemble import time_ensemble
+from spall_estimator.estimation.estimator import BASIS_ENSEMBLE, BASIS_PASSAGES, FLAG_NOISE
+from spall_estimator.estimation.estimator import SpallEstimator, timing_model
+from spall_estimator.physics.bearing import Bearing
+from spall_estimator.simulation.phenomenological import passage_signal
+from spall_estimator.simulation.simulator import BearingSimulator
+
+B = Bearing()
+F = B.inner_mass * B.gravity
+FS = 51200.0
+HZ = 20.0
+PERIOD = 1.0 / B.ball_pass_frequency_outer(HZ)
+
+
+def analytic_passages(n, tti, impact, noise, seed, slip=0.0):
+    """
+    Passages with a known A and D: a Gaussian de-stress and a one-sample impact.
+
+    Returns the signal [m/s^2], the sample of every impact and of every de-stress maximum.
+    """
+    rng = np.random.default_rng(seed)
+    step = PERIOD * FS
+    d = 200 + np.cumsum(step * (1.0 + slip * rng.normal(size=n)))
+    length = int(d[-1] + step)
+    t = np.arange(length)
+    x = rng.normal(0.0, noise, length)
+    width = 0.35 * tti * FS
+    for i in d:
+        a = i - tti * FS
+        lo, hi = int(a - 6 * width), int(i + 2)
+        x[lo:hi] += 0.4 * impact * np.exp(-0.5 * ((t[lo:hi] - a) / width) ** 2)
+        x[int(round(i))] -= impact
+    return x, np.round(d).astype(int)
+
+
+def detector():
+    return EventDetector(FS, lambda hz: (50e-6, 1.2e-3), B.ball_pass_frequency_outer)
+
+
+def time_known(noise, seed, tti=400e-6):
+    x, d = analytic_passages(600, tti, impact=10.0, noise=noise, seed=seed)
+    det = detector()
+    pre = int(1.5e-3 * FS) + 80
+    segs = np.array([x[i - pre:i + 48] for i in d])
+    return time_ensemble(segs, pre, FS, det.time_events, (50e-6, 1.2e-3), det.spike_kernel,
+                         0.35, noise=noise)
+
+
+def test_ensemble_times_known_events_exactly_without_noise():
+    # A lies 400 us before D: the de-stress is a Gaussian centred there (A and D known
+    # exactly: nothing else within 6 samples of either)
+    t = time_known(1e-3, 0)
+    assert t.resolved
+    assert_allclose(t.tti_ad, 400e-6, rtol=1e-3)
+    assert_allclose(t.impact, 10.0, rtol=0.01)
+
+
+def test_ensemble_under_heavy_noise_is_unbiased_and_its_interval_honest():
+    # noise std half the impact (single passages drown); 600 passages aligned on their
+    # known impacts: over 12 noise draws the mean A-to-D time is the true one within three
+    # standard errors, and the bootstrap's spread is the draws' spread
+    runs = [time_known(5.0, seed) for seed in range(12)]
+    assert sum(t.resolved for t in runs) >= 8   # (a spread over 2% of the time is not)
+    tti = np.array([t.tti_ad for t in runs])
+    boot = np.mean([np.std(t.tti_boot) for t in runs])
+    assert abs(tti.mean() - 400e-6) < 3.0 * tti.std(ddof=1) / math.sqrt(tti.size)
+    assert 0.6 < boot / tti.std(ddof=1) < 1.6
+    assert tti.std() < 0.03 * 400e-6
+
+
+def test_ensemble_of_noise_alone_is_not_resolved():
+    rng = np.random.default_rng(5)
+    det = detector()
+    segs = rng.normal(0.0, 1.0, (600, 200))
+    t = time_ensemble(segs, 120, FS, det.time_events, (50e-6, 1.2e-3), det.spike_kernel,
+                      0.35, noise=1.0)
+    assert not t.resolved
+
+
+@pytest.mark.parametrize('impact, share', [(4.0, 0.95), (3.0, 0.8)])
+def test_tracker_follows_impacts_that_single_detection_misses(impact, share):
+    # one-sample impacts at 4 (3) noise stds with 2% random spacing (cage slip), where a
+    # 5-sigma detector finds 16% (2%) of them: the tracker takes one per period and puts
+    # 95% (80%) of them within a sample of the true impact
+    x, d = analytic_passages(700, 400e-6, impact=impact, noise=1.0, seed=7, slip=0.02)
+    det = detector()
+    tr = ImpactTracker(FS, det.spike_kernel, EnsembleSettings(max_passages=2000))
+    for k in range(0, x.size - 1023, 1024):
+        tr.process(k, x[k:k + 1024], 0.0, HZ, 1.0 / PERIOD, 1.2e-3)
+    found = np.round(tr.times() * FS).astype(int)
+    near = np.abs(found[:, None] - d[None, :]).min(axis=1)
+    assert 0.98 * d.size <= found.size <= d.size
+    assert np.mean(near <= 1) >= share
+    # the spacing it measured: the nominal period (no mean slip)
+    assert_allclose(tr.slip_factor, 1.0, atol=0.01)
+
+
+def test_ball_pass_line_sees_periodic_impacts_under_noise():
+    # one-sample impacts at 3 noise stds with their de-stress, 2% slip: a line at the
+    # ball-pass frequency well above what noise alone reaches
+    lines = []
+    for impact in (0.0, 3.0):
+        x, _ = analytic_passages(700, 400e-6, impact=impact, noise=1.0, seed=1, slip=0.02)
+        line = BallPassLine(FS)
+        for k in range(0, x.size, 1024):
+            line.process(x[k:k + 1024])
+        lines.append(line.line_db(1.0 / PERIOD))
+    assert lines[0] < 13.0 < 16.0 < lines[1]
+
+
+def pheno(width, ratio, seconds=10.0, slip=0.01, seed=11):
+    tm = timing_model(B, HZ, F)
+    tad = float(np.interp(width, tm.widths, tm.tti_ad))
+    x, t_a = passage_signal(FS, seconds, PERIOD, tad, slip=slip, seed=seed)
+    # the impact peak: the signal's extreme at D, as the benchmark's reference
+    peak = float(np.median([-x[int((t + tad) * FS) - 2:int((t + tad) * FS) + 3].min()
+                            for t in t_a[:50]]))
+    noise = np.random.default_rng(seed).normal(0.0, peak / ratio, x.size) if ratio else 0.0
+    return x + noise
+
+
+def feed(x, ensemble=True, hz=HZ):
+    est = SpallEstimator(B, FS, F, window_passes=10_000,
+                         ensemble=EnsembleSettings(enabled=ensemble))
+    for k in range(0, x.size - 1023, 1024):
+        est.process(x[k:k + 1024], k / FS, hz)
+    return est.estimate()
+
+
+def test_ratio_three_within_three_percent_from_ten_seconds():
+    e = feed(pheno(2.5e-3, 3.0))
+    assert e.basis == BASIS_ENSEMBLE
+    assert abs(e.width / 2.5e-3 - 1.0) < 0.03
+    assert e.ci[0] <= e.width <= e.ci[1]
+    assert 2.0 < e.snr < 4.5
+    assert FLAG_NOISE not in e.flags
+    # single passages alone: a few of the 700 resolved, and the estimate flagged so
+    off = feed(pheno(2.5e-3, 3.0), ensemble=False)
+    assert off.n_passes < 0.1 * e.n_passes
+    assert {'few_passes', 'low_detection_rate'} & set(off.flags)
+
+
+def test_general_model_at_ratio_three():
+    sim = BearingSimulator(B, 2e-3, HZ, F, sample_rate=FS)
+    clean = sim.read(int(10 * FS))
+    probe = SpallEstimator(B, FS, F, window_passes=10_000)
+    for k in range(0, clean.size - 1023, 1024):
+        probe.process(clean[k:k + 1024], k / FS, HZ)
+    peak = float(np.median([np.abs(clean[int(round(p.t_d * FS)) - 1:
+                                          int(round(p.t_d * FS)) + 2]).max()
+                            for p in probe.passes]))
+    noisy = clean + np.random.default_rng(4).normal(0.0, peak / 3.0, clean.size)
+    e = feed(noisy)
+    assert e.basis == BASIS_ENSEMBLE
+    assert abs(e.width / 2e-3 - 1.0) < 0.03
+
+
+def test_ratio_one_is_flagged_not_guessed():
+    e = feed(pheno(2.5e-3, 1.0))
+    assert FLAG_NOISE in e.flags
+    assert math.isnan(e.width)
+    assert e.line_db > 13.0     # the impacts are there: the envelope's line says so
+
+
+def test_clean_stream_loses_nothing():
+    x = pheno(2e-3, 0.0)
+    on, off = feed(x), feed(x, ensemble=False)
+    assert on.basis == BASIS_PASSAGES
+    assert on.width == off.width and on.ci == off.ci and on.flags == off.flags
+
+
+@pytest.mark.parametrize('std', [1e-3, 3.0])
+def test_healthy_bearing_in_noise_is_not_flagged(std):
+    # noise and nothing periodic: no spall seen, and no claim that one is hidden
+    x = np.random.default_rng(9).normal(0.0, std, int(6 * FS))
+    e = feed(x)
+    assert math.isnan(e.width)
+    assert FLAG_NOISE not in e.flags
+    assert e.line_db < 13.0
