@@ -257,25 +257,27 @@ def noise_main(args) -> None:
           f'at {args.sample_rate:g} Hz, method polar-exact; white noise of std impact peak / '
           'ratio. "width": runs with a width (a below_lower_bound claim scores as in the main '
           'table); "withheld": no width (noise_unresolved, few_passes); "qualified": a width '
-          'with chain_not_equalised or low_detection_rate; "bad": a width more than 5% off '
-          'with neither')
+          'with chain_not_equalised or low_detection_rate; "bound": widths that are a '
+          'below_lower_bound claim; "bad": a width more than 5% off with none of these flags')
     print(f'{"chain":<16}{"ratio":>6}{"width":>7}{"ensemble":>9}{"mean |err| %":>13}'
           f'{"<=3%":>6}{"<=5%":>6}{"max |err| %":>12}{"withheld":>9}{"qualified":>10}'
-          f'{"bad":>5}{"median snr":>11}')
+          f'{"bound":>6}{"bad":>5}{"median snr":>11}')
     for name in names:
         for ratio in ratios:
             sel = [r for r in rows if r['chain'] == name and r['ratio'] == ratio]
             have = [r for r in sel if np.isfinite(r['estimate_mm'])]
             errs = np.array([claim_error(r) for r in have]) if have else np.zeros(0)
             qualified = [any(f in r['flags'] for f in NOISE_HONEST) for r in have]
-            bad = sum(e > 5.0 and not q for e, q in zip(errs, qualified))
+            bound = ['below_lower_bound' in r['flags'] for r in have]
+            bad = sum(e > 5.0 and not q and not b for e, q, b in zip(errs, qualified, bound))
             snr = np.nanmedian([r['snr'] for r in sel]) if sel else np.nan
             mean = f'{errs.mean():.2f}' if errs.size else '-'
             worst = f'{errs.max():.2f}' if errs.size else '-'
             print(f'{name:<16}{ratio:>6g}{len(have):>7}'
                   f'{sum(r["basis"] == "ensemble" for r in have):>9}{mean:>13}'
                   f'{int((errs <= 3.0).sum()):>6}{int((errs <= 5.0).sum()):>6}{worst:>12}'
-                  f'{len(sel) - len(have):>9}{sum(qualified):>10}{bad:>5}{snr:>11.2f}')
+                  f'{len(sel) - len(have):>9}{sum(qualified):>10}{sum(bound):>6}{bad:>5}'
+                  f'{snr:>11.2f}')
 
 
 def chain_main(args) -> None:

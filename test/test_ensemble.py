@@ -169,9 +169,8 @@ def test_general_model_at_ratio_three():
     probe = SpallEstimator(B, FS, F, window_passes=10_000)
     for k in range(0, clean.size - 1023, 1024):
         probe.process(clean[k:k + 1024], k / FS, HZ)
-    peak = float(np.median([np.abs(clean[int(round(p.t_d * FS)) - 1:
-                                          int(round(p.t_d * FS)) + 2]).max()
-                            for p in probe.passes]))
+    at_d = [int(round(p.t_d * FS)) for p in probe.passes]
+    peak = float(np.median([np.abs(clean[i - 1:i + 2]).max() for i in at_d]))
     noisy = clean + np.random.default_rng(4).normal(0.0, peak / 3.0, clean.size)
     e = feed(noisy)
     assert e.basis == BASIS_ENSEMBLE

@@ -104,9 +104,8 @@ def test_noisy_stream_gets_an_estimate_within_ten_seconds(node, ros_env):
     probe = SpallEstimator(bearing, 51200.0, bearing.inner_ring_weight)
     for k in range(0, clean.size - 1023, 1024):
         probe.process(clean[k:k + 1024], k / 51200.0, 20.0)
-    peak = float(np.median([np.abs(clean[int(round(p.t_d * 51200.0)) - 1:
-                                          int(round(p.t_d * 51200.0)) + 2]).max()
-                            for p in probe.passes]))
+    at_d = [int(round(p.t_d * 51200.0)) for p in probe.passes]
+    peak = float(np.median([np.abs(clean[i - 1:i + 2]).max() for i in at_d]))
     widths, frames = [], []
     node.create_subscription(Float64, 'spall/width',
                              lambda m: widths.append((m.data, len(frames))), 10)

@@ -643,6 +643,14 @@ class SpallEstimator:
         model = self._model(self._speed_hz)
         flags.discard(FLAG_LOW_DETECTION)
         flags.discard(FLAG_FEW)
+        # the single passages' sharpness is that of the few the noise let through: the
+        # ensemble's own impact (a chain not undone smears it) and the equaliser's verdict
+        # stand instead
+        flags.discard(FLAG_CHAIN)
+        if (self._equaliser.fits and not self._equaliser.undone) or \
+                ens.sharpness < CHAIN_SHARPNESS:
+            flags.add(FLAG_CHAIN)
+        chain = dict(chain, sharpness=ens.sharpness)
         if ens.sharpness < self._detector.settings.impact_sharpness and \
                 ens.tti_ad <= self._corner_tti(self._speed_hz):
             # as for a single passage: a broad spike this soon after A is the corner of the
@@ -656,11 +664,6 @@ class SpallEstimator:
         boot, _ = model.widths_of(ens.tti_boot)
         lo, hi = np.percentile(boot, [2.5, 97.5]) if boot else (width, width)
         flags.update(wflags)
-        # the ensemble's impact is an average of aligned spikes: its sharpness is not
-        # the single impacts', so only the equaliser's own verdict stands
-        if not (math.isnan(chain['sharpness']) or chain['sharpness'] >= CHAIN_SHARPNESS) and \
-                not (self._equaliser.fits and not self._equaliser.undone):
-            flags.discard(FLAG_CHAIN)
         return Estimate(width, (float(min(lo, width)), float(max(hi, width))), ens.tti_ad,
                         ens.count, self.n_rejected, self.method, tuple(sorted(flags)),
                         self._impact_peak(), basis=BASIS_ENSEMBLE, **chain)

@@ -59,6 +59,7 @@ SPEED_MAX_AGE_S = 1.0
 #: impact-to-noise ratio of 3)
 UNTRUSTED = frozenset((FLAG_FEW, FLAG_LOW_DETECTION))
 
+
 class SpallEstimatorNode(Node):
     """Estimates the outer-race spall width from the acceleration frames."""
 
