@@ -475,20 +475,34 @@ def _top(sm: npt.NDArray[np.float64], j: int, level: float) -> tuple[int, int]:
     return lo, hi + 1
 
 
-def _vertex(sm: npt.NDArray[np.float64], j: int, span: tuple[int, int]) -> float:
+def _vertices(rows: npt.NDArray[np.float64], centres: npt.NDArray[np.int64], lo: int,
+              hi: int) -> npt.NDArray[np.float64]:
     """
-    Maximum of a quartic fitted by least squares to ``sm`` over ``span`` [samples].
+    Maxima of quartics fitted by least squares to each row over ``centre + lo .. centre + hi``.
 
     The whole top of a broad de-stress times its maximum; the sample the noise raises
-    most does not. Where the top is under seven samples wide, ``j`` itself is returned.
+    most does not. One design matrix serves every row (the spans have one length), so the
+    fits are one product [samples].
+
+    :param rows: signals ``(count, samples)``.
+    :param centres: each row's maximum sample.
+    :param lo: first sample of the span relative to the centre (negative).
+    :param hi: one past its last, relative to the centre.
+    :returns: each row's fitted maximum (the centre itself where the span leaves the row).
     """
-    lo, hi = max(span[0], 0), min(span[1], sm.size)
-    if hi - lo < 7:
-        return float(j)
-    u = np.arange(lo, hi) - j
-    p = np.polyfit(u, sm[lo:hi], 4)
-    grid = np.linspace(u[0], u[-1], 40 * (hi - lo) + 1)
-    return float(j + grid[int(np.argmax(np.polyval(p, grid)))])
+    u = np.arange(lo, hi, dtype=np.float64)
+    design = np.vander(u, 5)
+    solve = np.linalg.pinv(design)
+    grid = np.linspace(u[0], u[-1], 40 * u.size + 1)
+    on_grid = np.vander(grid, 5)
+    out = centres.astype(np.float64)
+    idx = centres[:, None] + np.arange(lo, hi)[None, :]
+    ok = (idx[:, 0] >= 0) & (idx[:, -1] < rows.shape[1])
+    if ok.any():
+        data = np.take_along_axis(rows[ok], idx[ok], axis=1)
+        fitted = (data @ solve.T) @ on_grid.T
+        out[ok] = centres[ok] + grid[np.argmax(fitted, axis=1)]
+    return out
 
 
 @dataclass(frozen=True)
@@ -607,16 +621,16 @@ def time_ensemble(segs: npt.ArrayLike, pre: int, fs: float,
     span = _top(sm, j, TOP_LEVEL)
     fit = span[1] - span[0] >= 7 and s.fit_top
     if fit:
-        t_a = _vertex(sm, j, span)
-    smb = _smoothed(boot) if fit else boot
-    tb = np.empty(s.bootstrap)
+        t_a = float(_vertices(sm[None, :], np.array([j]), span[0] - j, span[1] - j)[0])
+    bd = np.empty(s.bootstrap)
+    ba = np.empty(s.bootstrap)
     for b in range(s.bootstrap):
         kb = _first_impact(boot[b], zb[b], lo_d, hi_d, impact_fraction, floor)
-        bd, _, _, ba, _, _, _ = timer(boot[b], kb, *window)
-        if fit:
-            jb = int(round(ba))
-            ba = _vertex(smb[b], jb, (jb - j + span[0], jb - j + span[1]))
-        tb[b] = (bd - ba) / fs
+        bd[b], _, _, ba[b], _, _, _ = timer(boot[b], kb, *window)
+    if fit:
+        ba = _vertices(_smoothed(boot), np.round(ba).astype(np.int64), span[0] - j,
+                       span[1] - j)
+    tb = (bd - ba) / fs
     tti = (t_d - t_a) / fs
     share = math.nan
     if scores is not None:

@@ -80,9 +80,14 @@ BASIS_ENSEMBLE = 'ensemble'
 #: impacts at an impact-to-noise ratio of 1 give 16-27 dB (BENCHMARKS.md) [dB]
 LINE_DB = 13.0
 
-#: new ensemble passages between two timings of the ensemble (its bootstrap costs about
-#: 10 ms) [1]
-ENSEMBLE_EVERY = 48
+#: new ensemble passages between two timings of the ensemble (a timing with its bootstrap
+#: costs about 20 ms) [1]
+ENSEMBLE_EVERY = 96
+
+#: the impact tracker runs while the single passages of this much recent stream are fewer
+#: than MIN_DETECTION_RATE of its ball passes (or than 6): a clean stream does not pay for
+#: it [s]
+TRACK_SECONDS = 2.0
 
 #: a window whose passages are fewer than this share of the ball passes it spans rests on
 #: the few passages the detector could resolve: through a resonant chain or in noise those
@@ -374,6 +379,8 @@ class SpallEstimator:
         self._recent: deque[tuple[float, bool]] = deque(maxlen=int(window_passes))
         self.n_rejected = 0
         self._n_found = 0
+        self._found_t: deque[float] = deque(maxlen=8192)   # times of recent passages [s]
+        self._started: float | None = None
         self.rejections: deque[Rejection] = deque(maxlen=100)
         self._flags: set[str] = set()
         if self.sample_rate < MIN_VALIDATED_RATE:
@@ -512,7 +519,10 @@ class SpallEstimator:
         y = self._resampler.process(self._equaliser.process(x))
         found, rejected = self._detector.process(y, self._origin, float(shaft_hz))
         i0, fresh = self._detector.fresh
-        if fresh.size:
+        self._found_t.extend(p.t_d for p in found)
+        if self._started is None:
+            self._started = float(t0)
+        if fresh.size and self._tracking(float(shaft_hz)):
             self._line.process(fresh)
             self._tracker.process(i0, fresh, self._detector.time_origin, float(shaft_hz),
                                   self.bearing.ball_pass_frequency_outer(float(shaft_hz)),
@@ -606,6 +616,17 @@ class SpallEstimator:
                     flags.add(flag)
         return Estimate(med, (lo, hi), tti, len(widths), self.n_rejected, self.method,
                         tuple(sorted(flags)), self._impact_peak(), **chain)
+
+    def _tracking(self, shaft_hz: float) -> bool:
+        """Whether the tracker is needed now: recent single passages are too few [bool]."""
+        if not self._tracker.settings.enabled:
+            return False
+        now = self._stream_end
+        while self._found_t and self._found_t[0] < now - TRACK_SECONDS:
+            self._found_t.popleft()
+        span = min(TRACK_SECONDS, now - self._started)
+        passes = span * self.bearing.ball_pass_frequency_outer(shaft_hz)
+        return len(self._found_t) < max(6.0, MIN_DETECTION_RATE * passes)
 
     def _ensemble(self) -> tuple[EnsembleTiming | None, float]:
         """
