@@ -140,6 +140,18 @@ def pheno_signal(width, mass, hz, seconds, fs, chain):
     return x, [hz] * (x.size // 1024), flat
 
 
+def run_all(fn, cases, workers, csv_path=None, chunksize=1):
+    """Run ``fn`` over the cases on ``workers`` processes; write every row to ``csv_path``."""
+    with ProcessPoolExecutor(max_workers=workers) as pool:
+        rows = [r for batch in pool.map(fn, cases, chunksize=chunksize) for r in batch]
+    if csv_path:
+        with open(csv_path, 'w', newline='') as f:
+            writer = csv.DictWriter(f, fieldnames=list(rows[0]))
+            writer.writeheader()
+            writer.writerows(rows)
+    return rows
+
+
 def impact_peak(flat, fs, bearing, load, speeds):
     """
     Impact peak of a clean signal [m/s^2], the reference of the noise levels.
@@ -246,13 +258,7 @@ def noise_main(args) -> None:
         grid = list(itertools.product(WIDTHS, MASSES, SPEEDS))
     cases = [(w, m, s, args.seconds, args.cache, args.sample_rate, name, args.source, ratios)
              for name in names for w, m, s in grid]
-    with ProcessPoolExecutor(max_workers=args.workers) as pool:
-        rows = [r for batch in pool.map(run_noise_case, cases) for r in batch]
-    if args.csv:
-        with open(args.csv, 'w', newline='') as f:
-            writer = csv.DictWriter(f, fieldnames=list(rows[0]))
-            writer.writeheader()
-            writer.writerows(rows)
+    rows = run_all(run_noise_case, cases, args.workers, args.csv)
     print(f'noise grid, source {args.source}, {len(grid)} runs of {args.seconds:g} s per chain '
           f'at {args.sample_rate:g} Hz, method polar-exact; white noise of std impact peak / '
           'ratio. "width": runs with a width (a below_lower_bound claim scores as in the main '
@@ -294,13 +300,7 @@ def chain_main(args) -> None:
     cases = [(w, m, s, args.seconds, args.cache, args.sample_rate, name, args.source,
               not args.no_equalise)
              for name in names for w, m, s in grid]
-    with ProcessPoolExecutor(max_workers=args.workers) as pool:
-        rows = [r for batch in pool.map(run_chain_case, cases, chunksize=4) for r in batch]
-    if args.csv:
-        with open(args.csv, 'w', newline='') as f:
-            writer = csv.DictWriter(f, fieldnames=list(rows[0]))
-            writer.writeheader()
-            writer.writerows(rows)
+    rows = run_all(run_chain_case, cases, args.workers, args.csv, chunksize=4)
     print(f'chain grid, source {args.source}, {len(grid)} runs of {args.seconds:g} s per chain '
           f'at {args.sample_rate:g} Hz, method polar-exact, equaliser '
           f'{"off" if args.no_equalise else "on"}; a below_lower_bound run scores as '
@@ -406,13 +406,7 @@ def main() -> None:
         return
     cases = [(w, m, s, args.seconds, args.cache, args.sample_rate, args.resonance_hz)
              for w, m, s in itertools.product(WIDTHS, MASSES, SPEEDS)]
-    with ProcessPoolExecutor(max_workers=args.workers) as pool:
-        rows = [r for batch in pool.map(run_case, cases) for r in batch]
-    if args.csv:
-        with open(args.csv, 'w', newline='') as f:
-            writer = csv.DictWriter(f, fieldnames=list(rows[0]))
-            writer.writeheader()
-            writer.writerows(rows)
+    rows = run_all(run_case, cases, args.workers, args.csv)
     sensor = f', sensor resonance {args.resonance_hz:g} Hz' if args.resonance_hz else ''
     print(f'{len(cases)} runs of {args.seconds:g} s at {args.sample_rate:g} Hz{sensor}: widths '
           f'{WIDTHS[0] * 1e3:g}-{WIDTHS[-1] * 1e3:g} mm, inner rings {MASSES} kg, speeds '
