@@ -140,6 +140,13 @@ def pheno_signal(width, mass, hz, seconds, fs, chain):
     return x, [hz] * (x.size // 1024), flat
 
 
+def source_signal(source, width, mass, hz, seconds, cache, fs, chain):
+    """Return one run's signal through the chain, its frames' speeds and its flat signal."""
+    if source == 'pheno':
+        return pheno_signal(width, mass, hz, seconds, fs, chain)
+    return chain_signal(width, mass, hz, seconds, cache, fs, chain)
+
+
 def run_all(fn, cases, workers, csv_path=None, chunksize=1):
     """Run ``fn`` over the cases on ``workers`` processes; write every row to ``csv_path``."""
     with ProcessPoolExecutor(max_workers=workers) as pool:
@@ -177,10 +184,7 @@ def run_chain_case(case):
     chain = CHAINS[name]
     bearing = Bearing(inner_mass=mass)
     load = mass * bearing.gravity
-    if source == 'pheno':
-        x, speeds, flat = pheno_signal(width, mass, hz, seconds, fs, chain)
-    else:
-        x, speeds, flat = chain_signal(width, mass, hz, seconds, cache, fs, chain)
+    x, speeds, flat = source_signal(source, width, mass, hz, seconds, cache, fs, chain)
 
     def feed(sig, equalise):
         est = SpallEstimator(bearing, fs, load, window_passes=10_000,
@@ -220,10 +224,7 @@ def run_noise_case(case):
     chain = CHAINS.get(name, {})
     bearing = Bearing(inner_mass=mass)
     load = mass * bearing.gravity
-    if source == 'pheno':
-        x, speeds, flat = pheno_signal(width, mass, hz, seconds, fs, chain)
-    else:
-        x, speeds, flat = chain_signal(width, mass, hz, seconds, cache, fs, chain)
+    x, speeds, flat = source_signal(source, width, mass, hz, seconds, cache, fs, chain)
     peak = impact_peak(flat, fs, bearing, load, speeds)
     rng = np.random.default_rng(int(width * 1e6) + int(mass) * 7 + int(hz) + 1)
     white = rng.normal(0.0, 1.0, x.size)
