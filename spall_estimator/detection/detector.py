@@ -190,6 +190,8 @@ def mad(x: npt.NDArray[np.float64]) -> float:
 _LANCZOS_A = 6
 _LANCZOS_OVERSAMPLE = 32
 _LANCZOS = _lanczos_matrix(_LANCZOS_A, _LANCZOS_OVERSAMPLE)
+#: samples kept on each side of the A window for the interpolation around the maximum
+_A_MARGIN = 8
 
 
 class EventDetector:
@@ -293,10 +295,22 @@ class EventDetector:
         r = self._spike_r
         z = np.zeros_like(y)
         z[r:y.size - r] = kernels.highpass(y, self._spike_len)
-        lo = i_d - int(math.ceil(t_max * self.fs)) - 2
-        hi = i_d - max(int(math.floor(t_min * self.fs)), 1)
+        return self._events(y, z, i_d, t_min, t_max)
+
+    def _a_window(self, i_d: int, t_min: float, t_max: float) -> tuple[int, int]:
+        """First and last sample where A may lie before an impact at ``i_d``."""
+        return (i_d - int(math.ceil(t_max * self.fs)) - 2,
+                i_d - max(int(math.floor(t_min * self.fs)), 1))
+
+    def _events(self, y: npt.NDArray[np.float64], z: npt.NDArray[np.float64], i_d: int,
+                t_min: float, t_max: float
+                ) -> tuple[float, float, float, float, float, int, float]:
+        """Time D and A on ``y`` and its spike-filtered ``z`` (see :meth:`time_events`)."""
+        lo, hi = self._a_window(i_d, t_min, t_max)
         pd, vd, narrow, pa, va, where, top = kernels.impact_and_destress(
-            y, z, i_d, lo, hi, self._sharp, self._smooth, _LANCZOS, _LANCZOS_OVERSAMPLE, 8)
+            y, z, i_d, lo, hi, self._sharp, self._smooth, _LANCZOS, _LANCZOS_OVERSAMPLE,
+            _A_MARGIN)
+        # sharpness: the spike seen through the narrower filter, at the sample nearest D
         ratio = narrow / min(z[int(round(pd))], -1e-300)
         return pd, vd, ratio, pa, va, where, top
 
@@ -449,18 +463,12 @@ class EventDetector:
     def _passage(self, i_d: int, t_min: float, t_max: float, noise: float):
         fs = self.fs
         y0 = self._y0
-        lo = i_d - int(math.ceil(t_max * fs)) - 2
-        hi = i_d - max(int(math.floor(t_min * fs)), 1)
-        m = 8  # margin for the interpolation around the maximum
         t_d_guess = self._t_origin + i_d / fs
-        if lo - self._smooth_r - m < y0:
+        if self._a_window(i_d, t_min, t_max)[0] - self._smooth_r - _A_MARGIN < y0:
             return Rejection(t_d_guess, 'not enough signal before the impact')
-        pd, vd, narrow, pa, va, where, top = kernels.impact_and_destress(
-            self._y, self._z, i_d - y0, lo - y0, hi - y0, self._sharp, self._smooth, _LANCZOS,
-            _LANCZOS_OVERSAMPLE, m)
+        pd, vd, ratio, pa, va, where, top = self._events(self._y, self._z, i_d - y0, t_min,
+                                                         t_max)
         t_d = self._t_origin + (y0 + pd) / fs
-        # sharpness: the spike seen through the narrower filter, at the sample nearest D
-        ratio = narrow / min(self._z[int(round(pd))], -1e-300)
         sharp = ratio > self.settings.impact_sharpness
         if top < self.settings.destress_sigma * noise * 0.7:
             return Rejection(t_d, NO_DESTRESS)

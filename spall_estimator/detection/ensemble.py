@@ -252,17 +252,13 @@ class ImpactTracker:
         :param since: only those whose impact is at or after this stream time [s].
         :returns: array ``(count, pre + post)`` [m/s^2]; the impact at column ``pre``.
         """
-        n = self._count
-        if n == 0:
-            return np.zeros((0, self._pre + self._post))
-        cap = self._segs.shape[0]
-        order = (np.arange(n) + (self._head - n)) % cap
-        keep = order[self._seg_t[order] >= since]
-        return self._segs[keep]
+        return self._segs[self._kept(since)]
 
-    def _order(self) -> npt.NDArray[np.int64]:
+    def _kept(self, since: float = -math.inf) -> npt.NDArray[np.int64]:
+        """Ring-buffer rows of the passages at or after ``since`` [s], oldest first."""
         n = self._count
-        return (np.arange(n) + (self._head - n)) % max(self._segs.shape[0], 1)
+        order = (np.arange(n) + (self._head - n)) % max(self._segs.shape[0], 1)
+        return order[self._seg_t[order] >= since]
 
     def null_passages(self, since: float = -math.inf) -> npt.NDArray[np.float64]:
         """
@@ -275,12 +271,11 @@ class ImpactTracker:
         :param since: only those whose impact is at or after this stream time [s].
         :returns: array ``(count, pre + post)`` [m/s^2].
         """
-        order = self._order()
-        return self._nulls[order[self._seg_t[order] >= since]]
+        return self._nulls[self._kept(since)]
 
     def times(self) -> npt.NDArray[np.float64]:
         """Stream times of the ensemble's impacts, oldest first [s]."""
-        return self._seg_t[self._order()]
+        return self._seg_t[self._kept()]
 
     def scores(self, since: float = -math.inf
                ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
@@ -292,8 +287,7 @@ class ImpactTracker:
             the impact taken, and the highest score in a window as wide as the tracker's
             half a ball-pass period later, where no impact is.
         """
-        order = self._order()
-        keep = order[self._seg_t[order] >= since]
+        keep = self._kept(since)
         return self._seg_score[keep], self._seg_null[keep]
 
     # --------------------------------------------------------------- stream
@@ -431,7 +425,8 @@ class ImpactTracker:
             self._y = self._y[cut:]
             self._score = self._score[cut:]
             self._delta = self._delta[cut:]
-            self._back = np.where(self._back >= cut, self._back - cut, -1)[cut:]
+            back = self._back[cut:]
+            self._back = np.where(back >= cut, back - cut, -1)
             self._b0 += cut
             # the scores only matter relative to each other
             self._delta -= float(self._delta[-1]) if self._delta.size else 0.0
@@ -453,15 +448,7 @@ _SMOOTH /= _SMOOTH.sum()
 
 def _smoothed(rows: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
     """Rows convolved with :data:`_SMOOTH` ('same' length, zero beyond the ends)."""
-    out = np.zeros_like(rows)
-    r = _SMOOTH.size // 2
-    for k, w in enumerate(_SMOOTH):
-        shift = k - r
-        if shift >= 0:
-            out[:, :rows.shape[1] - shift] += w * rows[:, shift:]
-        else:
-            out[:, -shift:] += w * rows[:, :shift]
-    return out
+    return correlate1d(rows, _SMOOTH, axis=1, mode='constant')
 
 
 def _top(sm: npt.NDArray[np.float64], j: int, level: float) -> tuple[int, int]:
@@ -611,8 +598,8 @@ def time_ensemble(segs: npt.ArrayLike, pre: int, fs: float,
     k = _first_impact(mean, z, lo_d, hi_d, impact_fraction, floor)
     t_d, v_d, sharpness, t_a, v_a, where, top = timer(mean, k, *window)
     j = int(round(t_a))
-    smooth = _smoothed(boot[:, j - _SMOOTH.size:j + _SMOOTH.size + 1])
-    spread = float(np.std(smooth[:, _SMOOTH.size]))
+    smb = _smoothed(boot)
+    spread = float(np.std(smb[:, j]))
     snr = float(top / spread) if spread > 0 else math.inf
     # A of the average: the maximum of a quartic fitted to its top half (where that is
     # at least seven samples wide; the detector's sub-sample maximum otherwise): a broad
@@ -628,8 +615,7 @@ def time_ensemble(segs: npt.ArrayLike, pre: int, fs: float,
         kb = _first_impact(boot[b], zb[b], lo_d, hi_d, impact_fraction, floor)
         bd[b], _, _, ba[b], _, _, _ = timer(boot[b], kb, *window)
     if fit:
-        ba = _vertices(_smoothed(boot), np.round(ba).astype(np.int64), span[0] - j,
-                       span[1] - j)
+        ba = _vertices(smb, np.round(ba).astype(np.int64), span[0] - j, span[1] - j)
     tb = (bd - ba) / fs
     tti = (t_d - t_a) / fs
     share = math.nan

@@ -399,6 +399,7 @@ class SpallEstimator:
                                       ensemble)
         self._line = BallPassLine(self._resampler.fs_out)
         self._ens: tuple[tuple, EnsembleTiming | None, float] = ((), None, math.nan)
+        self._ens_depth: tuple[int, float] = (-1, math.nan)   # (tracker total, depth)
         self._check_load(radial_load)
 
     # ------------------------------------------------------------ operating point
@@ -697,8 +698,12 @@ class SpallEstimator:
             return ens.impact / noise
         tr = self._tracker
         if tr.count >= tr.settings.min_passages:
-            mean = tr.passages().mean(axis=0)
-            return float(-mean[tr.pre - 3:tr.pre + 4].min() / noise)
+            # the ensemble's impact depth, averaged once per state of the ensemble (this
+            # runs every frame the estimate may have changed)
+            if self._ens_depth[0] != tr.total:
+                mean = tr.passages().mean(axis=0)
+                self._ens_depth = (tr.total, float(-mean[tr.pre - 3:tr.pre + 4].min()))
+            return self._ens_depth[1] / noise
         return self._impact_peak() / noise
 
     def _quiet_periods(self) -> float:
