@@ -24,6 +24,8 @@
       density: 7850.0                    # steel density [kg/m^3] (not in Table 1)
       restitution: 0.9                   # coefficient of restitution e [1] (not in Table 1)
       damping_factor: 1.0e-5             # Eq. 49 factor, c_B = factor * K [s] (not in Table 1)
+      poisson_ratio: 0.3                 # nu [1] (not in Table 1; used only where the
+                                         # contact stiffnesses are left to the geometry)
     spall:
       depth: 0.0005                      # spall depth d [m] (not in Table 1)
       edge_radius: 6.0e-6                # radius of the edges of the fault [m]

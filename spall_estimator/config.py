@@ -32,7 +32,9 @@ import sys
 from typing import Any, Iterable, Mapping
 
 from spall_estimator.errors import ConfigError
-from spall_estimator.parameters import BEARING_PARAMS, OPERATING_PARAMS, ParamSpec
+from spall_estimator.parameters import BEARING_PARAMS, DERIVED_BEARING_PARAMS
+from spall_estimator.parameters import OPERATING_PARAMS, OPTIONAL_BEARING_DEFAULTS, ParamSpec
+from spall_estimator.physics import hertz
 from spall_estimator.physics.bearing import Bearing
 import yaml
 
@@ -43,6 +45,14 @@ DEFAULT_CONFIG_NAME = 'table1.yaml'
 _FIELD_OF = {spec.name: spec.name.split('.', 1)[1] for spec in BEARING_PARAMS}
 _FIELD_OF['spall.depth'] = 'spall_depth'
 _FIELD_OF['spall.edge_radius'] = 'edge_radius'
+
+#: bearing specs a file may leave out (derived, or with a default)
+OPTIONAL_BEARING_PARAMS: tuple[ParamSpec, ...] = tuple(
+    s for s in BEARING_PARAMS
+    if s.name in DERIVED_BEARING_PARAMS or s.name in OPTIONAL_BEARING_DEFAULTS)
+#: bearing specs a file that describes a bearing must give
+REQUIRED_BEARING_PARAMS: tuple[ParamSpec, ...] = tuple(
+    s for s in BEARING_PARAMS if s not in OPTIONAL_BEARING_PARAMS)
 
 
 @dataclass(frozen=True)
@@ -55,6 +65,8 @@ class Config:
     :param radial_load: default radial load [N].
     :param parameters: every validated parameter by its dotted name.
     :param source: the file it came from, if any.
+    :param derived: names of the bearing parameters the file left out and that were
+        derived from the others (or took their default).
     """
 
     bearing: Bearing
@@ -62,6 +74,7 @@ class Config:
     radial_load: float
     parameters: Mapping[str, Any] = field(repr=False)
     source: Path | None = None
+    derived: tuple[str, ...] = ()
 
 
 def default_config_path() -> Path:
@@ -206,15 +219,53 @@ def _coerce_numeric_string(spec: ParamSpec, value: Any) -> Any:
     return value
 
 
+def derive_bearing_values(values: Mapping[str, Any]) -> tuple[dict[str, Any], tuple[str, ...]]:
+    """
+    Fill in the bearing parameters a configuration left out.
+
+    ``bearing.poisson_ratio`` defaults to 0.3; the contact stiffnesses follow from the
+    geometry by Hertz point-contact theory (:func:`hertz.contact_stiffness`); the ball
+    mass is that of a solid ball of ``bearing.density``. A value given explicitly wins.
+
+    :param values: flat mapping holding every key of :data:`REQUIRED_BEARING_PARAMS`.
+    :returns: ``(values with every bearing key, names that were filled in)``.
+    :raises ConfigError: if the geometry admits no Hertz contact.
+    """
+    out = dict(values)
+    filled = []
+    for name, default in OPTIONAL_BEARING_DEFAULTS.items():
+        if name not in out:
+            out[name] = default
+            filled.append(name)
+    d, dp = out['bearing.ball_diameter'], out['bearing.pitch_diameter']
+    try:
+        for race in hertz.RACEWAYS:
+            name = f'bearing.{race}_contact_stiffness'
+            if name not in out:
+                out[name] = hertz.contact_stiffness(
+                    d, dp, out[f'bearing.{race}_curvature'], out['bearing.elastic_modulus'],
+                    out['bearing.poisson_ratio'], race)
+                filled.append(name)
+        if 'bearing.ball_mass' not in out:
+            out['bearing.ball_mass'] = hertz.ball_mass(d, out['bearing.density'])
+            filled.append('bearing.ball_mass')
+    except ValueError as err:
+        raise ConfigError(f'cannot derive the contact stiffnesses from the geometry: {err}'
+                          ) from err
+    return out, tuple(filled)
+
+
 def bearing_from_parameters(values: Mapping[str, Any]) -> Bearing:
     """
     Build a :class:`Bearing` from validated ``bearing.*`` and ``spall.*`` parameters.
 
-    :param values: flat mapping holding every key of :data:`BEARING_PARAMS`.
+    :param values: flat mapping holding every key of :data:`REQUIRED_BEARING_PARAMS`;
+        the others are derived (:func:`derive_bearing_values`).
     :returns: the bearing.
     :raises ConfigError: if the combination is non-physical.
     """
-    kwargs = {_FIELD_OF[spec.name]: values[spec.name] for spec in BEARING_PARAMS}
+    full, _ = derive_bearing_values(values)
+    kwargs = {_FIELD_OF[spec.name]: full[spec.name] for spec in BEARING_PARAMS}
     return Bearing(**kwargs)
 
 
@@ -231,7 +282,13 @@ def load_config(path: str | Path | None = None, node_name: str | None = None,
     """
     p = default_config_path() if path is None else Path(path)
     values = parameters_of_file(p, node_name)
-    validate(values, BEARING_PARAMS + OPERATING_PARAMS, optional, source=str(p))
-    bearing = bearing_from_parameters(values)
+    validate(values, REQUIRED_BEARING_PARAMS + OPERATING_PARAMS,
+             OPTIONAL_BEARING_PARAMS + tuple(optional), source=str(p))
+    try:
+        full, derived = derive_bearing_values(values)
+    except ConfigError as err:
+        raise ConfigError(f'{p}: {err}') from err
+    bearing = bearing_from_parameters(full)
     return Config(bearing=bearing, shaft_speed=float(values['shaft_speed']),
-                  radial_load=float(values['radial_load']), parameters=dict(values), source=p)
+                  radial_load=float(values['radial_load']), parameters=full, source=p,
+                  derived=derived)

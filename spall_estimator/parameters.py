@@ -155,7 +155,8 @@ BEARING_PARAMS: tuple[ParamSpec, ...] = (
     ParamSpec('bearing.n_balls', int, 'Number of rolling elements N_RE [1].',
               minimum=3, maximum=100, read_only=True),
     _pos('bearing.elastic_modulus', "Young's modulus of balls and rings E [Pa].", 1e13),
-    _pos('bearing.ball_mass', 'Mass of one ball m_RE [kg].', 100.0),
+    _pos('bearing.ball_mass', 'Mass of one ball m_RE [kg]; when left out, rho pi D^3 / 6 '
+         'from bearing.ball_diameter and bearing.density.', 100.0),
     _pos('bearing.inner_mass', 'Mass attached to the inner ring m_i [kg].', 1e5),
     _pos('bearing.outer_mass', 'Mass attached to the outer ring m_o [kg].', 1e5),
     _pos('bearing.pedestal_stiffness', 'Radial stiffness of the pedestal k_o [N/m].', 1e12),
@@ -165,9 +166,11 @@ BEARING_PARAMS: tuple[ParamSpec, ...] = (
               'Gravitational acceleration along the radial load direction g [m/s^2].',
               minimum=0.0, maximum=100.0, read_only=True),
     _pos('bearing.inner_contact_stiffness',
-         'Ball-inner raceway Hertz stiffness k_RE-i [N/m^1.5].', 1e14),
+         'Ball-inner raceway Hertz stiffness k_RE-i [N/m^1.5]; when left out, derived from '
+         'the geometry by Hertz point-contact theory (Hamrock-Brewe closed forms).', 1e14),
     _pos('bearing.outer_contact_stiffness',
-         'Ball-outer raceway Hertz stiffness k_RE-o [N/m^1.5].', 1e14),
+         'Ball-outer raceway Hertz stiffness k_RE-o [N/m^1.5]; when left out, derived from '
+         'the geometry by Hertz point-contact theory (Hamrock-Brewe closed forms).', 1e14),
     _pos('bearing.density', 'Density of the ball and ring steel rho [kg/m^3].', 1e5),
     ParamSpec('bearing.restitution', float,
               'Coefficient of restitution e of a ball-edge impact [1].',
@@ -175,9 +178,18 @@ BEARING_PARAMS: tuple[ParamSpec, ...] = (
     ParamSpec('bearing.damping_factor', float,
               'Bearing damping factor of Eq. 49, c_B = factor * K [s] (paper: 0.25e-5 to '
               '2.5e-5 s).', minimum=0.0, maximum=1e-2, read_only=True),
+    ParamSpec('bearing.poisson_ratio', float, "Poisson's ratio of the ball and ring steel "
+              'nu [1], for the contact stiffnesses derived from the geometry.',
+              minimum=0.0, maximum=0.49, read_only=True),
     _pos('spall.depth', 'Depth of the spall floor below the outer raceway d [m].', 0.1),
     _pos('spall.edge_radius', 'Radius of the rounded spall edges [m].', 1e-2),
 )
+
+#: bearing parameters a file may leave out: derived from the others (see
+#: :func:`spall_estimator.config.derive_bearing_values`) or, for Poisson's ratio, 0.3
+DERIVED_BEARING_PARAMS: tuple[str, ...] = (
+    'bearing.inner_contact_stiffness', 'bearing.outer_contact_stiffness', 'bearing.ball_mass')
+OPTIONAL_BEARING_DEFAULTS: dict[str, float] = {'bearing.poisson_ratio': 0.3}
 
 #: Operating point shared by the command line and both nodes.
 OPERATING_PARAMS: tuple[ParamSpec, ...] = (

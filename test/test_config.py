@@ -54,8 +54,8 @@ def test_node_section_overrides_all_nodes(tmp_path):
 
 
 @pytest.mark.parametrize('old, new, message', [
-    ('ball_mass: 0.0065', '',
-     "missing parameter 'bearing.ball_mass'"),
+    ('outer_mass: 9.5', '',
+     "missing parameter 'bearing.outer_mass'"),
     ('ball_mass: 0.0065', 'ball_mass: heavy', "'bearing.ball_mass' must be a double"),
     ('outer_mass: 9.5', 'outer_mass: 9', r'write it with a decimal point: 9\.0'),
     ('n_balls: 9', 'n_balls: 9.0', "'bearing.n_balls' must be an integer"),

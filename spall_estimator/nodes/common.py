@@ -208,29 +208,45 @@ def declare_bearing_node(node: Node, own: Sequence[ParamSpec], defaults: dict[st
     :returns: every value by name.
     :raises ValueError: for an unknown key or a value out of range.
     """
-    from spall_estimator.config import load_config
-    from spall_estimator.parameters import BEARING_PARAMS, ESTIMATOR_PARAMS, OPERATING_PARAMS
+    from spall_estimator.config import derive_bearing_values, load_config
+    from spall_estimator.config import OPTIONAL_BEARING_PARAMS, REQUIRED_BEARING_PARAMS
+    from spall_estimator.parameters import BEARING_PARAMS, DERIVED_BEARING_PARAMS
+    from spall_estimator.parameters import ESTIMATOR_PARAMS, OPERATING_PARAMS
     from spall_estimator.parameters import SIMULATOR_PARAMS
     table = dict(load_config().parameters)
-    shared = BEARING_PARAMS + OPERATING_PARAMS
-    values = declare(node, shared, table)
-    values.update(declare(node, own, defaults))
-    known = {s.name for s in shared + SIMULATOR_PARAMS + ESTIMATOR_PARAMS} | {'use_sim_time'}
+    # parameters rclpy declares by itself (use_sim_time, start_type_description_service)
+    own_by_rclpy = set(node._parameters)
     overrides = getattr(node, '_parameter_overrides', {}) or {}
     given = [spec.name for spec in BEARING_PARAMS if spec.name in overrides]
     if given:
         # a file that describes a bearing must describe all of it: a forgotten key must
-        # not quietly become a Table 1 value of another bearing
-        missing = [spec for spec in BEARING_PARAMS if spec.name not in overrides]
+        # not quietly become a Table 1 value of another bearing (only the stiffnesses and
+        # the ball mass, derived from the geometry, and Poisson's ratio may be left out)
+        missing = [spec for spec in REQUIRED_BEARING_PARAMS if spec.name not in overrides]
         if missing:
             spec = missing[0]
-            raise ValueError('the parameter file describes the bearing but misses '
+            raise ValueError('the parameters describe the bearing but miss '
                              f"'{spec.name}' ({spec.description} Allowed: "
                              f'{spec.range_text()})')
+    derived = [s for s in OPTIONAL_BEARING_PARAMS if s.name in DERIVED_BEARING_PARAMS]
+    first = [s for s in BEARING_PARAMS if s not in derived] + list(OPERATING_PARAMS)
+    values = declare(node, first, table)
+    if given:
+        # the defaults of the derived values follow the given geometry, not Table 1
+        geometry = {s.name: values[s.name] for s in first if s in BEARING_PARAMS}
+        geometry.update({s.name: overrides[s.name].value for s in derived
+                         if s.name in overrides})
+        bearing_defaults, _ = derive_bearing_values(geometry)
+    else:
+        bearing_defaults = table
+    values.update(declare(node, derived, bearing_defaults))
+    values.update(declare(node, own, defaults))
+    known = {s.name for s in BEARING_PARAMS + OPERATING_PARAMS + SIMULATOR_PARAMS
+             + ESTIMATOR_PARAMS} | own_by_rclpy
     for name in overrides:
         if name not in known and not name.startswith('qos_overrides.'):
-            raise ValueError(f"unknown parameter '{name}' in the parameter file "
-                             f"(known: {', '.join(sorted(known))})")
+            raise ValueError(f"unknown parameter '{name}' (from a parameter file or -p; "
+                             f"known: {', '.join(sorted(known))})")
     return values
 
 

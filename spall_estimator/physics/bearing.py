@@ -103,6 +103,8 @@ class Bearing:
     :param damping_factor: factor of Eq. 49, ``c_B = factor · K`` [s].
     :param spall_depth: depth ``d`` of the spall floor [m].
     :param edge_radius: radius of the rounded spall edges [m].
+    :param poisson_ratio: Poisson's ratio ``ν`` of balls and rings [1], used where the
+        contact stiffnesses are derived from the geometry (:mod:`.hertz`).
     """
 
     pitch_diameter: float = 60e-3
@@ -127,6 +129,7 @@ class Bearing:
     damping_factor: float = 1e-5
     spall_depth: float = 0.5e-3
     edge_radius: float = 6e-6
+    poisson_ratio: float = 0.3
 
     def __post_init__(self) -> None:
         """Reject non-physical combinations with a message that names the key."""
@@ -140,7 +143,8 @@ class Bearing:
             if not isinstance(value, (int, float)) or not math.isfinite(value):
                 raise ConfigError(f'{_param(f.name)} must be a finite number, got {value!r}')
             may_be_zero = f.name in ('clearance', 'pedestal_damping', 'gravity',
-                                     'friction_coefficient', 'damping_factor')
+                                     'friction_coefficient', 'damping_factor',
+                                     'poisson_ratio')
             if value < 0 or (value == 0 and not may_be_zero):
                 raise ConfigError(f'{_param(f.name)} must be positive, got {value!r}')
         if self.ball_diameter >= self.pitch_diameter:
@@ -152,6 +156,9 @@ class Bearing:
             raise ConfigError(
                 f'bearing.n_balls = {self.n_balls} balls of {self.ball_diameter:g} m do not fit '
                 f'on a {self.pitch_diameter:g} m pitch circle (centre spacing {spacing:g} m)')
+        if self.poisson_ratio >= 0.5:
+            raise ConfigError('bearing.poisson_ratio must be below 0.5, got '
+                              f'{self.poisson_ratio!r}')
         if self.restitution > 1.0:
             raise ConfigError(f'bearing.restitution must be at most 1, got {self.restitution!r}')
 
@@ -189,6 +196,21 @@ class Bearing:
         :returns: ``N_RE ω_c / 2π`` [Hz].
         """
         return self.n_balls * self.cage_speed(shaft_hz) / (2.0 * math.pi)
+
+    def characteristic_frequencies(self, shaft_hz: float) -> dict[str, float]:
+        """
+        The bearing's defect frequencies, outer ring fixed, zero contact angle.
+
+        :param shaft_hz: shaft speed [Hz].
+        :returns: ``{'ftf': cage, 'bpfo': ball pass outer, 'bpfi': ball pass inner,
+            'bsf': ball spin}`` [Hz]. (Tables that count a ball spot striking both
+            raceways, such as the Case Western one, list twice ``bsf``.)
+        """
+        ratio = self.ball_diameter / self.pitch_diameter
+        return {'ftf': 0.5 * shaft_hz * (1.0 - ratio),
+                'bpfo': 0.5 * self.n_balls * shaft_hz * (1.0 - ratio),
+                'bpfi': 0.5 * self.n_balls * shaft_hz * (1.0 + ratio),
+                'bsf': 0.5 * shaft_hz / ratio * (1.0 - ratio ** 2)}
 
     # ---------------------------------------------------------------- contacts
     @property
