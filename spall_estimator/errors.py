@@ -33,3 +33,7 @@ class FrameError(SpallEstimatorError, ValueError):
 
 class BagError(SpallEstimatorError):
     """A bag is missing, unreadable, damaged or holds no usable acceleration."""
+
+
+class RecordingError(SpallEstimatorError):
+    """A recording (WAV, CSV, NPY, MAT) is missing, unreadable, truncated or lacks a channel."""

@@ -22,9 +22,10 @@ import time
 from conftest import executable, REPO, spin_until
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 import numpy as np
+from numpy.testing import assert_allclose
 import pytest
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
-from rcl_interfaces.srv import SetParameters
+from rcl_interfaces.srv import GetParameters, SetParameters
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from spall_estimator.estimation.estimator import SpallEstimator
@@ -217,13 +218,42 @@ def test_bad_configuration_refuses_to_start(ros_env, extra, words):
 
 
 def test_a_bearing_file_with_a_missing_key_is_refused(ros_env, tmp_path):
-    text = TABLE1.read_text().replace('      ball_mass: 0.0065', '      # (forgotten)')
+    text = TABLE1.read_text().replace('      outer_mass: 9.5', '      # (forgotten)')
     bad = tmp_path / 'bearing.yaml'
     bad.write_text(text)
     result = subprocess.run([str(executable('estimator')), '--ros-args', '--params-file',
                              str(bad)], env=ros_env, capture_output=True, text=True, timeout=60)
     assert result.returncode == 2
-    assert "misses 'bearing.ball_mass'" in result.stderr and 'Allowed: in (0' in result.stderr
+    assert "miss 'bearing.outer_mass'" in result.stderr and 'Allowed: in (0' in result.stderr
+
+
+def get_params(node, target, *names):
+    client = node.create_client(GetParameters, f'/{target}/get_parameters')
+    assert client.wait_for_service(timeout_sec=20)
+    future = client.call_async(GetParameters.Request(names=list(names)))
+    assert spin_until(node, future.done, 20)
+    return [v.double_value for v in future.result().values]
+
+
+def test_a_bearing_from_geometry_alone_gets_its_hertz_stiffnesses(node, ros_env):
+    # the Case Western 6205 file leaves the stiffnesses and the ball mass to the geometry;
+    # the parameters rclpy declares by itself are accepted from the command line too
+    from spall_estimator.config import load_config
+    path = REPO / 'config' / 'cwru_6205.yaml'
+    expected = load_config(path).bearing
+    est = subprocess.Popen([str(executable('estimator')), '--ros-args', '--params-file',
+                            str(path), '-p', 'start_type_description_service:=false'],
+                           env=ros_env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                           text=True)
+    try:
+        got = get_params(node, 'spall_estimator', 'bearing.inner_contact_stiffness',
+                         'bearing.outer_contact_stiffness', 'bearing.ball_mass')
+    finally:
+        code, log = stop(est)
+    assert code == 0, log
+    assert_allclose(got, [expected.inner_contact_stiffness, expected.outer_contact_stiffness,
+                          expected.ball_mass], rtol=1e-12)
+    assert 2.0e10 < got[0] < 3.0e10  # an 8 mm ball: softer than Table 1's 12 mm ones
 
 
 @pytest.mark.parametrize('name', ['simulator', 'estimator'])

@@ -98,3 +98,76 @@ def operating_point(args: argparse.Namespace) -> tuple[Config, float, float]:
     shaft_hz = args.shaft_hz if args.shaft_hz is not None else config.shaft_speed
     load = args.load if args.load is not None else config.radial_load
     return config, shaft_hz, load
+
+
+def add_recording_arguments(parser: argparse.ArgumentParser) -> None:
+    """
+    Add the options that read a recording: format, channel, rate, units, scale, stamp.
+
+    :param parser: a subcommand's parser (which has ``--input``).
+    """
+    from spall_estimator.transport.recordings import FORMATS, UNITS
+    parser.add_argument('--format', choices=FORMATS,
+                        help='format of --input (default: from its extension: .wav, '
+                        '.csv/.txt/.tsv/.dat, .npy/.npz, .mat)')
+    parser.add_argument('--channel', metavar='N|NAME',
+                        help='channel of --input: an index from 0 (WAV, NPY, a CSV column) '
+                        'or a name (a CSV header, an NPZ array, a MAT variable such as '
+                        'X100_DE_time); default the first acceleration channel')
+    parser.add_argument('--sample-rate', type=positive_float, metavar='HZ',
+                        help='sample rate [Hz] (default: from the file: the WAV header, a '
+                        "CSV 'time' column, a MAT 'fs' variable)")
+    parser.add_argument('--units', choices=UNITS, default='m/s2',
+                        help='units of the raw values times --scale (default m/s2; g is '
+                        '9.80665 m/s^2)')
+    parser.add_argument('--scale', type=float, default=1.0, metavar='S',
+                        help='factor from the raw values (counts, volts) into --units '
+                        '(default 1)')
+    parser.add_argument('--start-stamp', type=non_negative_float, default=0.0, metavar='S',
+                        help='stream time of the first sample [s] (default 0)')
+
+
+def read_input(args: argparse.Namespace):
+    """
+    Read the recording named by ``--input`` with the recording options.
+
+    :param args: parsed arguments of :func:`add_recording_arguments` and ``--input``.
+    :returns: the :class:`~spall_estimator.transport.recordings.Recording`.
+    :raises RecordingError: with a one-line reason.
+    """
+    from spall_estimator.transport.recordings import read_recording
+    return read_recording(args.input, fmt=args.format, channel=args.channel,
+                          sample_rate=args.sample_rate, units=args.units, scale=args.scale)
+
+
+def open_stream(args: argparse.Namespace, topic: str):
+    """
+    Open ``--bag`` or ``--input`` as a stream of frames and speed samples.
+
+    :param args: parsed arguments with ``bag`` and ``input``.
+    :param topic: the acceleration topic of a bag.
+    :returns: ``(reader, label)``: an object with ``items()``, ``truth``, ``damage`` and
+        ``source``, and how to name it in messages.
+    """
+    if getattr(args, 'input', None):
+        from spall_estimator.transport.recordings import RecordingStream
+        rec = read_input(args)
+        start_ns = int(round(args.start_stamp * 1e9))
+        return RecordingStream(rec, shaft_hz=args.shaft_hz, start_ns=start_ns), \
+            f'recording {args.input}'
+    from spall_estimator.transport import bags
+    return bags.BagReader(args.bag, topic=topic), f'bag {args.bag}'
+
+
+def add_input_arguments(parser: argparse.ArgumentParser) -> None:
+    """
+    Add ``--bag`` or ``--input`` (one of them) and the recording options.
+
+    :param parser: a subcommand's parser.
+    """
+    source = parser.add_mutually_exclusive_group(required=True)
+    source.add_argument('--bag', help='rosbag2 bag to read')
+    source.add_argument('--input', metavar='FILE',
+                        help='a recording to read instead: WAV, CSV/TXT, NPY/NPZ or MAT '
+                        '(see --format, --channel, --sample-rate, --units, --scale)')
+    add_recording_arguments(parser)

@@ -13,11 +13,13 @@
 # limitations under the License.
 
 """
-Estimate the spall width from a bag.
+Estimate the spall width from a bag or a recording.
 
-Reads the ``/accel`` frames (and the shaft speed from ``/joint_states`` when the
-bag has it, else ``--shaft-hz`` or the config), runs the same streaming core the
-estimator node runs, and prints a summary, or with ``--json`` one object.
+Reads the ``/accel`` frames of a bag (and the shaft speed from ``/joint_states``
+when the bag has it, else ``--shaft-hz`` or the config), or one channel of a
+recording (``--input``: WAV, CSV, NPY, MAT; see ``import``), runs the same
+streaming core the estimator node runs, and prints a summary, or with ``--json``
+one object.
 """
 
 from __future__ import annotations
@@ -28,7 +30,8 @@ import math
 
 import numpy as np
 
-from spall_estimator.cli.common import add_config_argument, operating_point
+from spall_estimator.cli.common import add_config_argument, add_input_arguments
+from spall_estimator.cli.common import open_stream, operating_point
 from spall_estimator.detection.detector import DetectorSettings
 from spall_estimator.detection.ensemble import EnsembleSettings
 from spall_estimator.detection.equaliser import EqualiserSettings
@@ -48,7 +51,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
     :param parser: the subcommand's parser.
     """
-    parser.add_argument('--bag', required=True, help='rosbag2 bag to read')
+    add_input_arguments(parser)
     add_config_argument(parser)
     parser.add_argument('--topic', default=bags.ACCEL_TOPIC, help='acceleration topic')
     parser.add_argument('--method', choices=ESTIMATOR_METHODS, default=DEFAULT_METHOD,
@@ -120,7 +123,7 @@ def run(args: argparse.Namespace) -> int:
     if not (args.window_seconds >= 0.0 and math.isfinite(args.window_seconds)):
         raise ConfigError(f'--window-seconds must be 0 or more, got {args.window_seconds:g}')
     config, default_hz, load = operating_point(args)
-    reader = bags.BagReader(args.bag, topic=args.topic)
+    reader, label = open_stream(args, args.topic)
     fixed_speed = args.shaft_hz
     speed = None if fixed_speed is None else fixed_speed
     est = None
@@ -132,7 +135,7 @@ def run(args: argparse.Namespace) -> int:
         if isinstance(item, bags.SpeedSample):
             if fixed_speed is None:
                 speed = item.shaft_hz
-                speed_source = bags.SPEED_TOPIC
+                speed_source = getattr(reader, 'speed_source', bags.SPEED_TOPIC)
             continue
         if isinstance(item, bags.BadFrame):
             bad += 1
@@ -154,7 +157,7 @@ def run(args: argparse.Namespace) -> int:
         feeder.frame(item, speed)
         frames += 1
     if est is None:
-        raise BagError(f'{args.bag} holds no valid frame on {args.topic}'
+        raise BagError(f'{label} holds no valid frame on {args.topic}'
                        + (f' ({bad} malformed)' if bad else ''))
     feeder.flush()
     e = est.estimate()
@@ -165,7 +168,7 @@ def run(args: argparse.Namespace) -> int:
         'method': e.method, 'flags': list(e.flags), 'shaft_hz': speed,
         'speed_source': speed_source, 'load_n': load, 'sample_rate_hz': rate,
         'n_frames': frames, 'n_bad_frames': bad, 'n_gaps': feeder.gaps,
-        'damage': reader.damage, 'truth': reader.truth,
+        'damage': reader.damage, 'truth': reader.truth, 'source': reader.source,
         'chain_modes_hz': [m.frequency for m in e.chain_modes],
         'impact_sharpness': _num(e.sharpness),
         'snr': _num(e.snr), 'ball_pass_line_db': _num(e.line_db), 'basis': e.basis,
@@ -175,7 +178,7 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(result))
     else:
-        _summary(args, result)
+        _summary(label, result)
     return 0
 
 
@@ -183,9 +186,14 @@ def _num(x: float) -> float | None:
     return None if x is None or not math.isfinite(x) else float(x)
 
 
-def _summary(args: argparse.Namespace, r: dict) -> None:
-    print(f'bag {args.bag}: {r["n_frames"]} frames at {r["sample_rate_hz"]:g} Hz, '
-          f'shaft {r["shaft_hz"]} Hz ({r["speed_source"]}), load {r["load_n"]:g} N')
+def _summary(label: str, r: dict) -> None:
+    print(f'{label}: {r["n_frames"]} frames at {r["sample_rate_hz"]:g} Hz, '
+          f'shaft {r["shaft_hz"]:g} Hz ({r["speed_source"]}), load {r["load_n"]:g} N')
+    src = r.get('source')
+    if src:
+        print(f'  from {src["file"]} ({src["format"]}), channel {src["channel"]}, scale '
+              f'{src["scale"]:g} to {src["units"]}, rate {src["sample_rate_hz"]:g} Hz '
+              f'({src["rate_source"]})')
     if r['damage']:
         print(f'  warning: {r["damage"]}')
     if r['n_bad_frames'] or r['n_gaps']:

@@ -23,24 +23,35 @@ input, 1 for a failure while running), never a traceback.
 from __future__ import annotations
 
 import argparse
+import importlib
 import sys
 from typing import Callable, Sequence
 
-from spall_estimator.cli import demo, estimate, report, reproduce, simulate, sweep, theory
 from spall_estimator.errors import SpallEstimatorError
 
 PROG = 'spall-estimator'
 
-#: subcommand name -> (module with ``add_arguments`` and ``run``)
-SUBCOMMANDS: dict[str, object] = {
-    'theory': theory,
-    'simulate': simulate,
-    'estimate': estimate,
-    'demo': demo,
-    'reproduce': reproduce,
-    'report': report,
-    'sweep': sweep,
+#: subcommand -> one-line summary; the module ``spall_estimator.cli.<name>`` (with
+#: ``add_arguments`` and ``run``) is imported only when its command runs, so that
+#: ``--help`` and the light commands do not pay for numba, the models and rosbags
+SUBCOMMANDS: dict[str, str] = {
+    'theory': 'Closed-form theory: spall width and time-to-impact by every method of the '
+              'paper.',
+    'bearing': 'Every value of a bearing, given and derived (Hertz stiffnesses, ball mass, '
+               'defect frequencies, limits), with units.',
+    'simulate': 'Simulate the bearing and write a rosbag2 bag.',
+    'import': "Convert a recording (WAV, CSV, NPY, MAT) into a bag of the project's frames.",
+    'estimate': 'Estimate the spall width from a bag or a recording.',
+    'demo': 'Run both nodes on the embedded default (Table 1) and report what the '
+            'estimator finds.',
+    'reproduce': "Reproduce the paper's figures 12, 13 and 14 from this project's own "
+                 'models.',
+    'report': 'Draw a report of a bag or a recording: passages with A and D, the '
+              'times-to-impact, the estimate over time.',
+    'sweep': 'Sweep the general model over widths, loads and speeds into one CSV.',
 }
+#: module of a subcommand whose name is a Python keyword
+_MODULE = {'import': 'import_recording'}
 
 
 class _Parser(argparse.ArgumentParser):
@@ -50,19 +61,35 @@ class _Parser(argparse.ArgumentParser):
         self.exit(2, f'{self.prog}: error: {message}\n')
 
 
-def build_parser() -> argparse.ArgumentParser:
+def load_command(name: str):
     """
-    Build the argument parser with every subcommand.
+    Import the module of a subcommand.
 
+    :param name: the subcommand, a key of :data:`SUBCOMMANDS`.
+    :returns: the module, with ``add_arguments(parser)`` and ``run(args)``.
+    """
+    return importlib.import_module(f'spall_estimator.cli.{_MODULE.get(name, name)}')
+
+
+def build_parser(commands: Sequence[str] | None = None) -> argparse.ArgumentParser:
+    """
+    Build the argument parser.
+
+    :param commands: the subcommands whose arguments to add (their modules are
+        imported); every one if ``None``. The others are listed with their summary.
     :returns: the parser.
     """
     parser = _Parser(prog=PROG, description='Outer-race spall width from bearing vibration '
                      '(Kogan, Bortman and Klein 2017). All values in SI units.')
     sub = parser.add_subparsers(dest='command', required=True, metavar='COMMAND',
                                 parser_class=_Parser)
-    for name, module in SUBCOMMANDS.items():
-        p = sub.add_parser(name, help=module.__doc__.strip().splitlines()[0],
-                           description=module.__doc__)
+    for name, summary in SUBCOMMANDS.items():
+        if commands is not None and name not in commands:
+            sub.add_parser(name, help=summary, description=summary)
+            continue
+        module = load_command(name)
+        p = sub.add_parser(name, help=summary, description=module.__doc__,
+                           formatter_class=argparse.RawDescriptionHelpFormatter)
         module.add_arguments(p)
         p.set_defaults(run=module.run)
     return parser
@@ -75,7 +102,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     :param argv: arguments without the program name; ``sys.argv[1:]`` if ``None``.
     :returns: the exit code.
     """
-    parser = build_parser()
+    argv = list(sys.argv[1:] if argv is None else argv)
+    # the subcommand is the first argument that is not an option (the top level has none
+    # with a value); only its module is imported
+    chosen = next((a for a in argv if not a.startswith('-')), None)
+    parser = build_parser([chosen] if chosen in SUBCOMMANDS else [])
     args = parser.parse_args(argv)
     run: Callable[[argparse.Namespace], int] = args.run
     try:

@@ -13,7 +13,7 @@
 # limitations under the License.
 
 """
-Draw a report of a bag: passages with A and D, the times-to-impact, the estimate over time.
+Draw a report of a bag or a recording: passages with A and D, the times-to-impact, the estimate over time.
 
 Runs the estimator over the bag (as ``estimate`` does) and draws, into one PNG: a few
 passages with the detected A and D marked on the acceleration, the histogram of the
@@ -28,7 +28,8 @@ from pathlib import Path
 
 import numpy as np
 
-from spall_estimator.cli.common import add_config_argument, operating_point
+from spall_estimator.cli.common import add_config_argument, add_input_arguments
+from spall_estimator.cli.common import open_stream, operating_point
 from spall_estimator.errors import BagError
 from spall_estimator.estimation.estimator import DEFAULT_METHOD, ESTIMATOR_METHODS
 from spall_estimator.estimation.estimator import SpallEstimator
@@ -43,7 +44,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
     :param parser: the subcommand's parser.
     """
-    parser.add_argument('--bag', required=True)
+    add_input_arguments(parser)
     parser.add_argument('--out', required=True, metavar='FILE.png')
     add_config_argument(parser)
     parser.add_argument('--topic', default=bags.ACCEL_TOPIC)
@@ -62,7 +63,7 @@ def run(args: argparse.Namespace) -> int:
     import matplotlib.pyplot as plt
 
     config, default_hz, load = operating_point(args)
-    reader = bags.BagReader(args.bag, topic=args.topic)
+    reader, label = open_stream(args, args.topic)
     speed = args.shaft_hz
     est = None
     kept, kept_t0 = [], None
@@ -84,7 +85,7 @@ def run(args: argparse.Namespace) -> int:
             if math.isfinite(e.width):
                 history.append((item.t0, e.width, e.ci[0], e.ci[1]))
     if est is None:
-        raise BagError(f'{args.bag} holds no valid frame on {args.topic}')
+        raise BagError(f'{label} holds no valid frame on {args.topic}')
     x = np.concatenate(kept)
     t = kept_t0 + np.arange(len(x)) / fs
     passes = est.passes
@@ -127,7 +128,7 @@ def run(args: argparse.Namespace) -> int:
     width_text = f'{e.width * 1e3:.3f} mm' if math.isfinite(e.width) else 'none'
     ax.set_title(f'width estimate: {width_text}; flags: {", ".join(e.flags) or "none"}',
                  fontsize=9)
-    fig.suptitle(f'{Path(args.bag).name}: outer-race spall report')
+    fig.suptitle(f'{Path(args.bag or args.input).name}: outer-race spall report')
     fig.tight_layout()
     try:
         fig.savefig(args.out, dpi=100)

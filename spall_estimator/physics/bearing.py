@@ -29,9 +29,9 @@ import math
 
 import numpy as np
 import numpy.typing as npt
-from scipy.optimize import brentq
 
 from spall_estimator.errors import ConfigError
+from spall_estimator.physics.roots import brentq
 
 #: parameter names of the fields that are not in the ``bearing.*`` block
 _PARAM_NAME = {'spall_depth': 'spall.depth', 'edge_radius': 'spall.edge_radius'}
@@ -199,7 +199,7 @@ class Bearing:
 
     def characteristic_frequencies(self, shaft_hz: float) -> dict[str, float]:
         """
-        The bearing's defect frequencies, outer ring fixed, zero contact angle.
+        Give the bearing's defect frequencies, outer ring fixed, zero contact angle.
 
         :param shaft_hz: shaft speed [Hz].
         :returns: ``{'ftf': cage, 'bpfo': ball pass outer, 'bpfi': ball pass inner,

@@ -55,10 +55,10 @@ from typing import Callable, Union
 
 import numpy as np
 import numpy.typing as npt
-from scipy.optimize import brentq
 
 from spall_estimator.errors import DomainError
 from spall_estimator.physics.bearing import Bearing
+from spall_estimator.physics.roots import brentq
 
 ArrayLike = Union[float, npt.ArrayLike]
 

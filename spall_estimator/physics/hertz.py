@@ -124,7 +124,7 @@ def exact_contact_stiffness(ball_diameter: float, pitch_diameter: float,
     :param raceway: ``'inner'`` or ``'outer'``.
     :returns: ``K`` [N/m^1.5].
     """
-    from scipy.optimize import brentq
+    from spall_estimator.physics.roots import brentq
     from scipy.special import ellipe, ellipk
 
     _check(ball_diameter, pitch_diameter, groove_curvature, elastic_modulus, poisson_ratio,

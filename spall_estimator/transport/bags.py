@@ -53,6 +53,8 @@ SPEED_TOPIC = '/joint_states'
 JOINT_NAME = 'shaft'
 JOINT_MSGTYPE = 'sensor_msgs/msg/JointState'
 TRUTH_KEY = 'spall_estimator.truth'
+#: custom-data key of an imported recording's origin (file, channel, scale, units), JSON
+SOURCE_KEY = 'spall_estimator.source'
 STORAGES = ('mcap', 'sqlite3')
 
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
@@ -143,11 +145,13 @@ class BagWriter:
     :param path: the bag directory to create; it must not exist.
     :param storage: ``mcap`` (default) or ``sqlite3``.
     :param truth: simulated truth to record in the metadata.
+    :param source: origin of imported samples to record in the metadata.
     :raises BagError: if the path exists or cannot be written.
     """
 
     def __init__(self, path: str | Path, storage: str = 'mcap',
-                 truth: dict[str, Any] | None = None) -> None:
+                 truth: dict[str, Any] | None = None,
+                 source: dict[str, Any] | None = None) -> None:
         if storage not in STORAGES:
             raise BagError(f"unknown storage {storage!r}: use one of {', '.join(STORAGES)}")
         self.path = Path(path)
@@ -156,6 +160,8 @@ class BagWriter:
             self._writer = Writer(self.path, version=9, storage_plugin=plugin)
             if truth is not None:
                 self._writer.set_custom_data(TRUTH_KEY, json.dumps(truth, sort_keys=True))
+            if source is not None:
+                self._writer.set_custom_data(SOURCE_KEY, json.dumps(source, sort_keys=True))
             self._writer.open()
         except (WriterError, OSError) as err:
             raise BagError(f'cannot create bag {self.path}: {err}') from err
@@ -227,6 +233,8 @@ class BagReader:
         #: why reading stopped early, or None
         self.damage: str | None = None
         self.truth: dict[str, Any] | None = None
+        #: origin of an imported recording (:data:`SOURCE_KEY`), or None
+        self.source: dict[str, Any] | None = None
         self.topics: dict[str, str] = {}
         self.storage = ''
         if not self.path.exists():
@@ -237,6 +245,7 @@ class BagReader:
             with Reader(self.path) as reader:
                 self.topics = {c.topic: c.msgtype for c in reader.connections}
             self.truth = self._truth_from(self._custom_data())
+            self.source = self._truth_from(self._custom_data(), SOURCE_KEY)
         except (ReaderError, OSError, ValueError, KeyError) as err:
             # the index or the metadata is unreadable: fall back to a sequential scan
             self._indexed = False
@@ -273,11 +282,12 @@ class BagReader:
             return None
 
     @staticmethod
-    def _truth_from(custom: dict[str, str] | None) -> dict[str, Any] | None:
-        if not custom or TRUTH_KEY not in custom:
+    def _truth_from(custom: dict[str, str] | None, key: str = TRUTH_KEY
+                    ) -> dict[str, Any] | None:
+        if not custom or key not in custom:
             return None
         try:
-            return json.loads(custom[TRUTH_KEY])
+            return json.loads(custom[key])
         except ValueError:
             return None
 
