@@ -28,9 +28,9 @@ TABLE1 = Bearing()
 
 
 def _stiffness(race, function=hertz.contact_stiffness, **change):
-    b = dict(ball_diameter=TABLE1.ball_diameter, pitch_diameter=TABLE1.pitch_diameter,
-             groove_curvature=getattr(TABLE1, f'{race}_curvature'),
-             elastic_modulus=TABLE1.elastic_modulus, poisson_ratio=0.3, raceway=race)
+    b = {'ball_diameter': TABLE1.ball_diameter, 'pitch_diameter': TABLE1.pitch_diameter,
+         'groove_curvature': getattr(TABLE1, f'{race}_curvature'),
+         'elastic_modulus': TABLE1.elastic_modulus, 'poisson_ratio': 0.3, 'raceway': race}
     b.update(change)
     return function(**b)
 
@@ -79,10 +79,10 @@ def test_ball_mass_is_a_solid_steel_ball():
 
 
 @pytest.mark.parametrize('change, message', [
-    (dict(groove_curvature=0.5), 'groove curvature'),
-    (dict(poisson_ratio=0.5), 'poisson_ratio'),
-    (dict(ball_diameter=0.07), 'must be smaller than'),
-    (dict(raceway='middle'), 'raceway'),
+    ({'groove_curvature': 0.5}, 'groove curvature'),
+    ({'poisson_ratio': 0.5}, 'poisson_ratio'),
+    ({'ball_diameter': 0.07}, 'must be smaller than'),
+    ({'raceway': 'middle'}, 'raceway'),
 ])
 def test_non_physical_geometry_is_refused(change, message):
     with pytest.raises(ValueError, match=message):

@@ -43,7 +43,7 @@ WIDTH = 0.002
 
 @pytest.fixture(scope='module')
 def signal(tmp_path_factory):
-    """The bag, its samples [m/s^2], its rate [Hz] and its width estimate [m]."""
+    """Give the bag, its samples [m/s^2], its rate [Hz] and its width estimate [m]."""
     root = tmp_path_factory.mktemp('rec')
     bag = simulate_bag(root / 'bag', WIDTH, 1.5)
     frames = [i for i in bags.BagReader(bag).items() if not isinstance(i, bags.SpeedSample)]

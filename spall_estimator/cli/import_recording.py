@@ -47,7 +47,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help='bag directory to create (must not exist)')
     add_recording_arguments(parser)
     parser.add_argument('--shaft-hz', type=positive_float, metavar='HZ',
-                        help='shaft speed [Hz] for /joint_states (default: a MAT file\'s '
+                        help="shaft speed [Hz] for /joint_states (default: a MAT file's "
                         '*RPM variable; without either no /joint_states is written)')
     parser.add_argument('--frame-size', type=positive_int, default=1024, metavar='N',
                         help='samples per /accel frame (default 1024)')

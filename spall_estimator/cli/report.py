@@ -13,9 +13,9 @@
 # limitations under the License.
 
 """
-Draw a report of a bag or a recording: passages with A and D, the times-to-impact, the estimate over time.
+Draw a report of a bag or a recording: passages, times-to-impact, the estimate over time.
 
-Runs the estimator over the bag (as ``estimate`` does) and draws, into one PNG: a few
+Runs the estimator over the bag or recording (as ``estimate`` does) and draws, into one PNG: a few
 passages with the detected A and D marked on the acceleration, the histogram of the
 per-passage A-to-D times, and the width estimate with its 95% interval over time.
 """

@@ -85,7 +85,7 @@ class Recording:
     samples: npt.NDArray[np.float64]
     sample_rate: float
     source: str
-    format: str
+    format: str  # noqa: A003 - the file format's name, as in the metadata
     channel: str
     units: str
     scale: float
@@ -166,8 +166,8 @@ def read_recording(path: str | Path, fmt: str | None = None, channel: str | None
         raise RecordingError(f'recording {p} is empty')
     reader = {'wav': _read_wav, 'csv': _read_csv, 'npy': _read_npy, 'mat': _read_mat}[kind]
     try:
-        raw, rate, rate_source, name, names, shaft = reader(p, None if channel is None
-                                                             else str(channel))
+        wanted = None if channel is None else str(channel)
+        raw, rate, rate_source, name, names, shaft = reader(p, wanted)
     except MemoryError as err:
         raise RecordingError(f'{p} is too large to read into memory') from err
     if sample_rate is not None:
