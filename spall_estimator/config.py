@@ -28,6 +28,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 import math
 from pathlib import Path
+import re
 import sys
 from typing import Any, Iterable, Mapping
 
@@ -123,19 +124,7 @@ def flatten(tree: Mapping[str, Any], prefix: str = '') -> dict[str, Any]:
     return out
 
 
-def parameters_of_file(path: str | Path, node_name: str | None = None) -> dict[str, Any]:
-    """
-    Read a ROS 2 parameter file into a flat ``{dotted name: value}`` mapping.
-
-    Entries under ``/**`` apply to every node; entries under ``node_name`` (with
-    or without a leading slash) override them.
-
-    :param path: the YAML file.
-    :param node_name: the node whose entries to merge, if any.
-    :returns: the flat mapping.
-    :raises ConfigError: if the file is missing, not YAML or not of the ROS 2 form.
-    """
-    p = Path(path)
+def _read_yaml(p: Path) -> Mapping[str, Any]:
     try:
         text = p.read_text(encoding='utf-8')
     except FileNotFoundError as err:
@@ -153,6 +142,23 @@ def parameters_of_file(path: str | Path, node_name: str | None = None) -> dict[s
     if not isinstance(doc, Mapping) or not doc:
         raise ConfigError(f"configuration file {p} must map '/**' (or a node name) to "
                           "'ros__parameters'")
+    return doc
+
+
+def parameters_of_file(path: str | Path, node_name: str | None = None) -> dict[str, Any]:
+    """
+    Read a ROS 2 parameter file into a flat ``{dotted name: value}`` mapping.
+
+    Entries under ``/**`` apply to every node; entries under ``node_name`` (with
+    or without a leading slash) override them.
+
+    :param path: the YAML file.
+    :param node_name: the node whose entries to merge, if any.
+    :returns: the flat mapping.
+    :raises ConfigError: if the file is missing, not YAML or not of the ROS 2 form.
+    """
+    p = Path(path)
+    doc = _read_yaml(p)
     merged: dict[str, Any] = {}
     wanted = ['/**']
     if node_name:
@@ -175,6 +181,49 @@ def parameters_of_file(path: str | Path, node_name: str | None = None) -> dict[s
                 return flatten(section['ros__parameters'])
         raise ConfigError(f"configuration file {p} has no '/**' section"
                           + (f" and no '{node_name}' section" if node_name else ''))
+    return merged
+
+
+def _section_pattern(key: str) -> re.Pattern[str]:
+    """Regular expression of a parameter file's node key, with rcl's wildcards."""
+    if key in ('/**', '**'):
+        return re.compile(r'.*')
+    parts = key.strip('/').split('/')
+    out = []
+    for part in parts:
+        if part == '**':
+            out.append(r'(/[^/]+)*')
+        else:
+            out.append('/' + re.escape(part).replace(r'\*', '[^/]*'))
+    return re.compile(''.join(out))
+
+
+def node_parameters_of_file(path: str | Path, fully_qualified_name: str) -> dict[str, Any]:
+    """
+    Read the entries of a ROS 2 parameter file that apply to one node.
+
+    Every section whose key matches the node's fully qualified name applies, as rcl
+    matches them: ``/**``, the exact name (a leading slash optional), and patterns
+    with ``*`` (one name token) and ``**`` (any number), later sections overriding
+    earlier ones.
+
+    :param path: the YAML file.
+    :param fully_qualified_name: the node's name with its namespace, e.g.
+        ``/wheel_fl/spall_estimator``.
+    :returns: the flat ``{dotted name: value}`` mapping (empty if no section applies).
+    :raises ConfigError: if the file is missing, not YAML or not of the ROS 2 form.
+    """
+    doc = _read_yaml(Path(path))
+    merged: dict[str, Any] = {}
+    for key, section in doc.items():
+        if not isinstance(key, str) or not _section_pattern(key).fullmatch(
+                fully_qualified_name):
+            continue
+        if not isinstance(section, Mapping) or not isinstance(
+                section.get('ros__parameters'), Mapping):
+            raise ConfigError(f"configuration file {path}: '{key}' must hold a "
+                              "'ros__parameters' mapping")
+        merged.update(flatten(section['ros__parameters']))
     return merged
 
 

@@ -302,3 +302,17 @@ ESTIMATOR_DEFAULTS = {'sample_rate': 51200.0, 'speed.source': 'joint_states',
                       'detector.equalise': True, 'detector.ensemble': True,
                       'hardware_id': 'bearing',
                       'qos.reliability': 'reliable'}
+
+#: the process-level list of bearings (nodes/common.py: one node per name)
+BEARINGS_SPEC = ParamSpec(
+    'bearings', list, 'Names of the bearings this process serves: one node per name, each in '
+    'its own namespace (/<name>/accel, /<name>/spall/width, ...), with its own parameters '
+    "(a file section '/<name>/<node>'; '/**' shared) and hardware_id; unset for one node "
+    'as started.', read_only=True)
+
+#: parameters every rclpy node declares by itself (a file written by ros2 param dump has them)
+ROS_NODE_PARAMS: tuple[ParamSpec, ...] = (
+    ParamSpec('use_sim_time', bool, 'Take the time from /clock (rclpy).'),
+    ParamSpec('start_type_description_service', bool, 'Offer the type description service '
+              '(rclpy).', read_only=True),
+)

@@ -217,3 +217,28 @@ def test_node_default_sharpness_is_the_detectors():
     from spall_estimator.detection.detector import DetectorSettings
     from spall_estimator.parameters import ESTIMATOR_DEFAULTS
     assert ESTIMATOR_DEFAULTS['detector.impact_sharpness'] == DetectorSettings.impact_sharpness
+
+
+def test_a_load_change_rereads_the_window_like_a_fresh_start():
+    # changing radial_load at run time recomputes every width of the window at the new
+    # load, as if the estimator had run at that load from the start (and so does method)
+    bearing = Bearing()
+    sim = BearingSimulator(bearing, 2e-3, 20.0, bearing.inner_ring_weight, seed=3)
+    frames = list(sim.frames(1024, 50))
+    changed = SpallEstimator(bearing, FS, bearing.inner_ring_weight)
+    fresh = SpallEstimator(bearing, FS, 400.0, method='cartesian')
+    for frame in frames:
+        changed.process(frame.samples, frame.t0, 20.0)
+        fresh.process(frame.samples, frame.t0, 20.0)
+    before = changed.estimate()
+    revision = changed.revision
+    changed.set_radial_load(400.0)
+    assert changed.revision != revision
+    changed.set_method('cartesian')
+    after, expected = changed.estimate(), fresh.estimate()
+    assert after.n_passes == expected.n_passes > 20
+    assert_allclose([p.width for p in changed.passes], [p.width for p in fresh.passes],
+                    rtol=1e-12)
+    assert_allclose(after.width, expected.width, rtol=1e-12)
+    # a heavier load presses the ball deeper: the same times mean another width
+    assert abs(after.width / before.width - 1) > 1e-3

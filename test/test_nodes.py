@@ -264,3 +264,129 @@ def test_sigterm_ends_cleanly(ros_env, name):
     code = proc.wait(timeout=20)
     out = proc.stdout.read()
     assert code == 0 and 'Traceback' not in out, out
+
+
+def _publish_stream(node, prefix, width, frames=60, speed=25.0):
+    """Publish a simulated stream to /<prefix>/accel and joint_states, faster than real time."""
+    bearing = Bearing()
+    sim = BearingSimulator(bearing, width, speed, bearing.inner_ring_weight)
+    accel = node.create_publisher(Float64MultiArray, f'/{prefix}/accel', QOS)
+    joints = node.create_publisher(JointState, f'/{prefix}/joint_states', 10)
+    assert spin_until(node, lambda: accel.get_subscription_count() > 0, 20)
+    base = 1_000_000_000_000
+    for frame in sim.frames(2048, frames):
+        t_ns = base + int(round(frame.t0 * 1e9))
+        js = JointState()
+        js.header.stamp.sec, js.header.stamp.nanosec = divmod(t_ns, 1_000_000_000)
+        js.name, js.velocity = ['shaft'], [2 * math.pi * speed]
+        joints.publish(js)
+        accel.publish(frame_message(frame.samples, *divmod(t_ns, 1_000_000_000),
+                                    frame.sample_rate, frame.seq))
+        node.executor_.spin_once(timeout_sec=0.005)
+
+
+def test_one_process_serves_several_bearings(node, ros_env, tmp_path):
+    # two bearings in one estimator process: their own namespaces, parameters (a file
+    # section per /<name>/spall_estimator over the shared /** one), hardware_id and
+    # diagnostics names an aggregator can group
+    site = tmp_path / 'site.yaml'
+    site.write_text('/wheel_fr/spall_estimator:\n  ros__parameters:\n'
+                    '    hardware_id: front_right_hub\n    health.error_width: 0.0025\n')
+    widths = {'wheel_fl': [], 'wheel_fr': []}
+    for name, got in widths.items():
+        node.create_subscription(Float64, f'/{name}/spall/width',
+                                 lambda m, got=got: got.append(m.data), 10)
+    diag = diagnostics_listener(node)
+    est = start('estimator', ros_env, '--params-file', str(site), '-p',
+                'bearings:=[wheel_fl, wheel_fr]')
+    try:
+        _publish_stream(node, 'wheel_fl', 2e-3)
+        _publish_stream(node, 'wheel_fr', 3e-3)
+        names = [f'{b}/spall_estimator: {t}' for b in widths
+                 for t in ('Input stream', 'Spall estimate')]
+        assert spin_until(node, lambda: all(widths.values()) and all(n in diag for n in names),
+                          15)
+        errors = get_params(node, 'wheel_fr/spall_estimator', 'health.error_width')
+        assert errors == [0.0025]
+    finally:
+        code, log = stop(est)
+    assert code == 0, log
+    assert abs(widths['wheel_fl'][-1] / 2e-3 - 1) < 0.05
+    assert abs(widths['wheel_fr'][-1] / 3e-3 - 1) < 0.05
+    fl = diag['wheel_fl/spall_estimator: Spall estimate']
+    fr = diag['wheel_fr/spall_estimator: Spall estimate']
+    assert fl.hardware_id == 'wheel_fl' and fr.hardware_id == 'front_right_hub'
+    assert diag['wheel_fl/spall_estimator: Input stream'].hardware_id == 'wheel_fl'
+    # 2 mm: WARN (warn 1 mm, error 3 mm); 3 mm on the bearing whose error width is 2.5 mm
+    assert fl.level == DiagnosticStatus.WARN and fr.level == DiagnosticStatus.ERROR
+    assert 'spall_estimator: Spall estimate' not in diag   # no node in the root namespace
+
+
+@pytest.mark.parametrize('bearings, words', [
+    ('[wheel_fl, wheel_fl]', 'names repeat'),
+    ('[wheel-fl]', "'wheel-fl' is not a valid name"),
+])
+def test_bad_bearings_refuse_to_start(ros_env, bearings, words):
+    result = subprocess.run([str(executable('estimator')), '--ros-args', '--params-file',
+                             str(TABLE1), '-p', f'bearings:={bearings}'], env=ros_env,
+                            capture_output=True, text=True, timeout=60)
+    assert result.returncode == 2, result.stderr
+    assert words in result.stderr and 'Traceback' not in result.stderr
+    assert len(result.stderr.strip().splitlines()) == 1
+
+
+def test_every_parameter_file_is_checked(ros_env, tmp_path):
+    # rcl keeps the first file's value where a later file gives another type: the node
+    # must refuse instead, naming the key and the file
+    site = tmp_path / 'site.yaml'
+    site.write_text('/**:\n  ros__parameters:\n    radial_load: heavy\n')
+    result = subprocess.run([str(executable('estimator')), '--ros-args', '--params-file',
+                             str(TABLE1), '--params-file', str(site)], env=ros_env,
+                            capture_output=True, text=True, timeout=60)
+    assert result.returncode == 2, result.stderr
+    assert str(site) in result.stderr and "'radial_load' must be a double" in result.stderr
+
+
+def _dump(node, target, path):
+    """Write the node's parameters as ros2 param dump does (nested, under its name)."""
+    import yaml
+    from rcl_interfaces.srv import ListParameters
+    from rclpy.parameter import parameter_value_to_python
+    client = node.create_client(ListParameters, f'/{target}/list_parameters')
+    assert client.wait_for_service(timeout_sec=20)
+    future = client.call_async(ListParameters.Request())
+    assert spin_until(node, future.done, 20)
+    names = sorted(future.result().result.names)
+    getter = node.create_client(GetParameters, f'/{target}/get_parameters')
+    future = getter.call_async(GetParameters.Request(names=names))
+    assert spin_until(node, future.done, 20)
+    tree = {}
+    for name, value in zip(names, future.result().values):
+        *parents, leaf = name.split('.')
+        branch = tree
+        for part in parents:
+            branch = branch.setdefault(part, {})
+        branch[leaf] = parameter_value_to_python(value)
+    path.write_text(yaml.dump({f'/{target}': {'ros__parameters': tree}},
+                              default_flow_style=False))
+    return {n: parameter_value_to_python(v) for n, v in zip(names, future.result().values)}
+
+
+def test_a_dump_file_restarts_the_node_with_the_same_values(node, ros_env, tmp_path):
+    est = start('estimator', ros_env, '-p', 'radial_load:=150.0', '-p', 'method:=cartesian')
+    dump = tmp_path / 'dump.yaml'
+    try:
+        before = _dump(node, 'spall_estimator', dump)
+    finally:
+        stop(est)
+    assert 'start_type_description_service' in before and 'use_sim_time' in before
+    assert before['radial_load'] == 150.0
+    again = subprocess.Popen([str(executable('estimator')), '--ros-args', '--params-file',
+                              str(dump)], env=ros_env, stdout=subprocess.PIPE,
+                             stderr=subprocess.STDOUT, text=True)
+    try:
+        after = _dump(node, 'spall_estimator', tmp_path / 'again.yaml')
+    finally:
+        code, log = stop(again)
+    assert code == 0, log
+    assert after == before

@@ -400,6 +400,7 @@ class SpallEstimator:
         self._line = BallPassLine(self._resampler.fs_out)
         self._ens: tuple[tuple, EnsembleTiming | None, float] = ((), None, math.nan)
         self._ens_depth: tuple[int, float] = (-1, math.nan)   # (tracker total, depth)
+        self._changes = 0                       # load or method changes (revision)
         self._check_load(radial_load)
 
     # ------------------------------------------------------------ operating point
@@ -416,12 +417,14 @@ class SpallEstimator:
 
     def set_radial_load(self, load: float) -> None:
         """
-        Change the radial load used from the next frame on.
+        Change the radial load (the window keeps its times, widths are recomputed).
 
         :param load: radial load [N].
         """
         self.radial_load = float(load)
         self._check_load(self.radial_load)
+        if FLAG_LOAD_RANGE not in self._flags:
+            self._reread_window()
 
     def set_method(self, method: str) -> None:
         """
@@ -432,11 +435,16 @@ class SpallEstimator:
         if method not in ESTIMATOR_METHODS:
             raise ValueError(f'unknown method {method!r}')
         self.method = method
+        self._reread_window()
+
+    def _reread_window(self) -> None:
+        """Recompute every width of the window at the current load and method."""
         old = list(self._window)
         self._window.clear()
         for p in old:
             self._window.append(self._estimate_passage(p.t_a, p.t_d, p.shaft_hz, p.peak_a,
                                                        p.peak_d, p.sharpness))
+        self._changes += 1
 
     def _model(self, shaft_hz: float) -> TimingModel:
         key = (shaft_hz, self.radial_load, self.method)
@@ -553,9 +561,9 @@ class SpallEstimator:
 
     @property
     def revision(self) -> int:
-        """Count that changes whenever the estimate may have: new passages or ensemble [1]."""
+        """Count that changes whenever the estimate may have: passages, ensemble, load, method."""
         return self._n_found + self.n_rejected + 1000003 * (
-            self._tracker.total // ENSEMBLE_EVERY)
+            self._tracker.total // ENSEMBLE_EVERY) + 10 ** 12 * self._changes
 
     @property
     def passes(self) -> list[PassageEstimate]:

@@ -16,7 +16,9 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 import importlib
+import re
 import signal
 import sys
 from typing import Any, Callable, Iterable, Sequence
@@ -26,7 +28,7 @@ from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescri
 from rcl_interfaces.msg import ParameterType
 import rclpy
 from rclpy.exceptions import NameValidationException, ParameterException
-from rclpy.executors import ExternalShutdownException
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 from spall_estimator.errors import SpallEstimatorError
@@ -136,18 +138,139 @@ def message_class(type_name: str) -> Any:
         raise ValueError(f'message type {type_name} is not available here') from err
 
 
-def spin_node(factory: Callable[[], Node], args: Sequence[str] | None = None,
-              until: Callable[[Node], bool] | None = None, name: str = 'node') -> int:
-    """
-    Create a node, spin it until shutdown, and tear it down the Jazzy way.
+#: a bearing's name: one ROS name token (it becomes a namespace)
+_TOKEN = re.compile(r'^[A-Za-z][A-Za-z0-9_]*$')
 
-    SIGINT and SIGTERM end the node cleanly with exit code 0. A node that fails to
+
+@dataclass(frozen=True)
+class Placement:
+    """
+    Where one node of a process lives, and the arguments that apply to it.
+
+    :param bearing: the bearing's name (its namespace under the process's own), or
+        ``None`` for the one node of a process started without ``bearings``.
+    :param node_name: the node's name (after a ``__node`` remapping).
+    :param namespace: namespace to create the node in, or ``None`` for the arguments'.
+    :param cli_args: the node's own ROS arguments (``None``: the process's, global).
+    :param params_files: every ``--params-file`` that applies to the node, in order.
+    """
+
+    bearing: str | None
+    node_name: str
+    namespace: str | None = None
+    cli_args: list[str] | None = None
+    params_files: tuple[str, ...] = ()
+
+    def node_kwargs(self) -> dict[str, Any]:
+        """Give the keyword arguments of ``Node.__init__`` that place the node."""
+        if self.bearing is None:
+            return {}
+        return {'namespace': self.namespace, 'cli_args': self.cli_args,
+                'use_global_arguments': False}
+
+
+def ros_arguments(argv: Sequence[str]) -> list[str]:
+    """
+    Collect the ROS arguments of a command line.
+
+    :param argv: the command line (``sys.argv`` or a node's ``args``).
+    :returns: every token inside ``--ros-args ... [--]`` blocks, in order.
+    """
+    out: list[str] = []
+    inside = False
+    for token in argv:
+        if token == '--ros-args':
+            inside = True
+        elif token == '--' and inside:
+            inside = False
+        elif inside:
+            out.append(token)
+    return out
+
+
+def params_files_of(ros_args: Sequence[str]) -> tuple[str, ...]:
+    """
+    Give the ``--params-file`` paths among ROS arguments.
+
+    :param ros_args: tokens from :func:`ros_arguments`.
+    :returns: the paths, in order.
+    """
+    return tuple(ros_args[i + 1] for i, t in enumerate(ros_args[:-1])
+                 if t == '--params-file')
+
+
+def _unplaced(ros_args: Sequence[str]) -> list[str]:
+    """ROS arguments without the remappings of the node's name and namespace."""
+    out: list[str] = []
+    skip = False
+    for i, token in enumerate(ros_args):
+        if skip:
+            skip = False
+            continue
+        if token in ('-r', '--remap') and i + 1 < len(ros_args):
+            rule = ros_args[i + 1].split(':=')[0]
+            if rule.split(':')[-1] in ('__ns', '__node', '__name'):
+                skip = True
+                continue
+        out.append(token)
+    return out
+
+
+def placements(name: str, argv: Sequence[str] | None) -> list[Placement]:
+    """
+    Read the ``bearings`` parameter and place one node per bearing.
+
+    Without ``bearings`` the process runs one node as started. With it, each bearing
+    gets its node, named as the process's node, in the namespace
+    ``<process namespace>/<bearing>``, with the process's parameter files and
+    ``-p`` values (so a file section ``/<bearing>/<node>`` applies to it alone).
+
+    :param name: the node's name.
+    :param argv: the command line (``None``: ``sys.argv``).
+    :returns: the placements.
+    :raises ValueError: for a malformed ``bearings`` list, naming it.
+    """
+    from rclpy.parameter import Parameter
+    from spall_estimator.parameters import BEARINGS_SPEC
+
+    ros_args = ros_arguments(sys.argv if argv is None else argv)
+    probe = Node(name, start_parameter_services=False, enable_rosout=False)
+    try:
+        value = probe.declare_parameter('bearings', Parameter.Type.STRING_ARRAY,
+                                        descriptor(BEARINGS_SPEC)).value
+        base = probe.get_namespace().rstrip('/')
+        node_name = probe.get_name()
+    finally:
+        probe.destroy_node()
+    files = params_files_of(ros_args)
+    names = [str(v) for v in (value or [])]
+    if not names or names == ['']:
+        return [Placement(None, node_name, params_files=files)]
+    for bearing in names:
+        if not _TOKEN.match(bearing):
+            raise ValueError(f"bearings: {bearing!r} is not a valid name (a letter, then "
+                             'letters, digits or underscores): it becomes a namespace')
+    if len(set(names)) != len(names):
+        raise ValueError(f"bearings: names repeat in {names}")
+    cli = ['--ros-args', *_unplaced(ros_args)]
+    return [Placement(b, node_name, f'{base}/{b}', cli, files) for b in names]
+
+
+def spin_node(factory: Callable[..., Node], args: Sequence[str] | None = None,
+              until: Callable[[Node], bool] | None = None, name: str = 'node',
+              bearings: bool = False) -> int:
+    """
+    Create the node (or one per bearing), spin until shutdown, tear down the Jazzy way.
+
+    SIGINT and SIGTERM end every node cleanly with exit code 0. A node that fails to
     start (a refused parameter file, say) prints one line and exits with code 2.
 
-    :param factory: builds the node (after ``rclpy.init``).
+    :param factory: builds a node (after ``rclpy.init``); with ``bearings``, from a
+        :class:`Placement`.
     :param args: command line arguments, ROS arguments included.
     :param until: optional predicate checked after each spin; true ends the node.
     :param name: the node's name, for messages before it exists.
+    :param bearings: serve the ``bearings`` parameter: one node per bearing, one executor.
     :returns: the exit code.
     """
     # SIGINT and SIGTERM only raise a flag, and the loop below ends at its next turn (at
@@ -160,12 +283,24 @@ def spin_node(factory: Callable[[], Node], args: Sequence[str] | None = None,
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, lambda signum, _frame: stop.append(signum))
-    node = None
+    nodes: list[Node] = []
+    who = name
+    executor = SingleThreadedExecutor()
     try:
-        node = factory()
+        if bearings:
+            for place in placements(name, args):
+                if stop:
+                    break
+                who = place.namespace.lstrip('/') + '/' + name if place.bearing else name
+                nodes.append(factory(place))
+                executor.add_node(nodes[-1])
+        else:
+            nodes.append(factory())
+            executor.add_node(nodes[-1])
+        who = name
         while rclpy.ok() and not stop:
-            rclpy.spin_once(node, timeout_sec=0.1)
-            if until is not None and until(node):
+            executor.spin_once(timeout_sec=0.1)
+            if until is not None and until(nodes[0]):
                 break
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
@@ -173,46 +308,87 @@ def spin_node(factory: Callable[[], Node], args: Sequence[str] | None = None,
         if stop or not rclpy.ok():
             # raised while stopping (the signal came while the node was being built, or
             # rclpy's executor met the context already shut down): a clean stop
-            _teardown(node)
+            _teardown(executor, nodes)
             return 0
         if not isinstance(err, (ValueError, RuntimeError, ParameterException,
                                 NameValidationException, SpallEstimatorError)):
             raise
-        who = node.get_name() if node is not None else name
         print(f'{who}: error: {err}', file=sys.stderr)
-        _teardown(node)
+        _teardown(executor, nodes)
         return 2
-    _teardown(node)
+    _teardown(executor, nodes)
     return 0
 
 
-def _teardown(node: Node | None) -> None:
-    """Destroy the node (if it was built) and shut rclpy down, the Jazzy way."""
-    if node is not None:
+def _teardown(executor: SingleThreadedExecutor, nodes: Sequence[Node]) -> None:
+    """Destroy the nodes that were built and shut rclpy down, the Jazzy way."""
+    for node in nodes:
+        executor.remove_node(node)
         node.destroy_node()
+    executor.shutdown(timeout_sec=0.0)
     rclpy.try_shutdown()
 
 
-def declare_bearing_node(node: Node, own: Sequence[ParamSpec], defaults: dict[str, Any]
-                         ) -> dict[str, Any]:
+def known_parameters() -> tuple[ParamSpec, ...]:
+    """
+    Give every parameter a node of the package may be given, rclpy's own included.
+
+    :returns: the specs (the bearing block, the operating point, both nodes' own,
+        ``bearings``, and what rclpy declares by itself).
+    """
+    from spall_estimator.parameters import BEARING_PARAMS, BEARINGS_SPEC, ESTIMATOR_PARAMS
+    from spall_estimator.parameters import OPERATING_PARAMS, ROS_NODE_PARAMS
+    from spall_estimator.parameters import SIMULATOR_PARAMS
+    return (BEARING_PARAMS + OPERATING_PARAMS + SIMULATOR_PARAMS + ESTIMATOR_PARAMS
+            + ROS_NODE_PARAMS + (BEARINGS_SPEC,))
+
+
+def check_parameter_files(node: Node, files: Sequence[str]) -> None:
+    """
+    Validate every parameter file given to a node with the strict loader.
+
+    rcl merges several ``--params-file`` and keeps an earlier value where a later file
+    gives one of another type, silently; each file is therefore checked on its own, its
+    sections that apply to this node merged as rcl merges them.
+
+    :param node: the node (its fully qualified name selects the sections).
+    :param files: the paths, in order.
+    :raises ValueError: naming the file and the key that is unknown or mistyped.
+    """
+    from spall_estimator.config import node_parameters_of_file, validate
+    from spall_estimator.errors import ConfigError
+    fqn = node.get_fully_qualified_name()
+    specs = known_parameters()
+    for path in files:
+        try:
+            values = node_parameters_of_file(path, fqn)
+            values = {k: v for k, v in values.items() if not k.startswith('qos_overrides.')}
+            validate(values, (), specs, source=f'parameter file {path}')
+        except ConfigError as err:
+            raise ValueError(str(err)) from err
+
+
+def declare_bearing_node(node: Node, own: Sequence[ParamSpec], defaults: dict[str, Any],
+                         files: Sequence[str] = ()) -> dict[str, Any]:
     """
     Declare the shared bearing and operating-point parameters, then the node's own.
 
     Defaults of the shared block come from ``config/table1.yaml`` (the single source of
-    the default bearing). A parameter file key that no node of the package knows is
-    refused, naming it.
+    the default bearing). Every parameter file is first checked with the strict loader;
+    a key that no node of the package (nor rclpy itself) knows is refused, naming it.
 
     :param node: the node.
     :param own: the node's own specs.
     :param defaults: their defaults.
+    :param files: the node's ``--params-file`` paths, checked one by one.
     :returns: every value by name.
-    :raises ValueError: for an unknown key or a value out of range.
+    :raises ValueError: for an unknown key, a mistyped value or a value out of range.
     """
     from spall_estimator.config import derive_bearing_values, load_config
     from spall_estimator.config import OPTIONAL_BEARING_PARAMS, REQUIRED_BEARING_PARAMS
     from spall_estimator.parameters import BEARING_PARAMS, DERIVED_BEARING_PARAMS
-    from spall_estimator.parameters import ESTIMATOR_PARAMS, OPERATING_PARAMS
-    from spall_estimator.parameters import SIMULATOR_PARAMS
+    from spall_estimator.parameters import OPERATING_PARAMS
+    check_parameter_files(node, files)
     table = dict(load_config().parameters)
     # parameters rclpy declares by itself (use_sim_time, start_type_description_service)
     own_by_rclpy = set(node._parameters)
@@ -241,8 +417,7 @@ def declare_bearing_node(node: Node, own: Sequence[ParamSpec], defaults: dict[st
         bearing_defaults = table
     values.update(declare(node, derived, bearing_defaults))
     values.update(declare(node, own, defaults))
-    known = {s.name for s in BEARING_PARAMS + OPERATING_PARAMS + SIMULATOR_PARAMS
-             + ESTIMATOR_PARAMS} | own_by_rclpy
+    known = {s.name for s in known_parameters()} | own_by_rclpy
     for name in overrides:
         if name not in known and not name.startswith('qos_overrides.'):
             raise ValueError(f"unknown parameter '{name}' (from a parameter file or -p; "

@@ -18,17 +18,25 @@
 Subscribes ``accel`` (frames) and ``joint_states``; publishes ``spall/width``
 (``std_msgs/Float64``, m, the windowed estimate, on every update),
 ``spall/time_to_impact`` (``std_msgs/Float64``, s, the A-to-D time of every
-passage) and ``/diagnostics`` (1 Hz): ``spall_estimator: Input stream`` and
-``spall_estimator: Spall estimate``. Everything is timed by the frames' own
-stamps, so live, replayed and faster-than-real-time streams give the same answers.
+passage) and ``/diagnostics`` (1 Hz): ``<node>: Input stream`` and ``<node>: Spall
+estimate``, ``<node>`` the node's name with its namespace (``spall_estimator`` in the
+root namespace, ``wheel_fl/spall_estimator`` for bearing ``wheel_fl``). Everything is
+timed by the frames' own stamps, so live, replayed and faster-than-real-time streams
+give the same answers.
 
     ros2 run spall_estimator estimator --ros-args --params-file config/table1.yaml
+    ros2 run spall_estimator estimator --ros-args -p "bearings:=[wheel_fl, wheel_fr]" \\
+        --params-file config/table1.yaml
+
+The second serves two bearings in one process, one node each in its own namespace
+(``/wheel_fl/accel``, ``/wheel_fl/spall/width``, ...), with one executor.
 """
 
 from __future__ import annotations
 
 from collections import deque
 import math
+import sys
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -44,7 +52,7 @@ from spall_estimator.errors import FrameError
 from spall_estimator.estimation.estimator import FLAG_BELOW_BOUND, FLAG_FEW, FLAG_LOW_DETECTION
 from spall_estimator.estimation.estimator import FLAG_NOISE, SpallEstimator
 from spall_estimator.nodes.common import check_update, declare_bearing_node, decode_message
-from spall_estimator.nodes.common import spin_node
+from spall_estimator.nodes.common import params_files_of, Placement, ros_arguments, spin_node
 from spall_estimator.parameters import ESTIMATOR_DEFAULTS, ESTIMATOR_PARAMS, OPERATING_PARAMS
 from std_msgs.msg import Float64, Float64MultiArray
 
@@ -61,11 +69,25 @@ UNTRUSTED = frozenset((FLAG_FEW, FLAG_LOW_DETECTION))
 
 
 class SpallEstimatorNode(Node):
-    """Estimates the outer-race spall width from the acceleration frames."""
+    """
+    Estimates the outer-race spall width from the acceleration frames.
 
-    def __init__(self) -> None:
-        super().__init__('spall_estimator')
-        self.cfg = declare_bearing_node(self, ESTIMATOR_PARAMS, ESTIMATOR_DEFAULTS)
+    :param place: where the node lives in a process serving several bearings (its
+        namespace, arguments and parameter files; ``hardware_id`` defaults to the
+        bearing's name); ``None`` for the one node of the process, as started.
+    """
+
+    def __init__(self, place: Placement | None = None) -> None:
+        place = place or Placement(None, 'spall_estimator',
+                                   params_files=params_files_of(ros_arguments(sys.argv)))
+        super().__init__(place.node_name, **place.node_kwargs())
+        defaults = dict(ESTIMATOR_DEFAULTS)
+        if place.bearing is not None:
+            defaults['hardware_id'] = place.bearing
+        self.cfg = declare_bearing_node(self, ESTIMATOR_PARAMS, defaults, place.params_files)
+        #: status names "<node>: <task>", the node with its namespace, so that an
+        #: aggregator can tell the bearings of a drivetrain apart
+        self.diag_prefix = self.get_fully_qualified_name().lstrip('/')
         c = self.cfg
         if not c['health.warn_width'] < c['health.error_width']:
             raise ValueError('health.warn_width must be below health.error_width, got '
@@ -240,7 +262,7 @@ class SpallEstimatorNode(Node):
 
     def _stream_status(self, now: float) -> DiagnosticStatus:
         recent = [t for t in self._arrivals if now - t <= 1.0]
-        st = DiagnosticStatus(name='spall_estimator: Input stream',
+        st = DiagnosticStatus(name=f'{self.diag_prefix}: Input stream',
                               hardware_id=self.cfg['hardware_id'])
         if self._last_arrival is None or now - self._last_arrival > STALE_AFTER_S:
             st.level, st.message = STALE, 'no frames'
@@ -267,7 +289,7 @@ class SpallEstimatorNode(Node):
 
     def _estimate_status(self) -> DiagnosticStatus:
         e = self.core.estimate()
-        st = DiagnosticStatus(name='spall_estimator: Spall estimate',
+        st = DiagnosticStatus(name=f'{self.diag_prefix}: Spall estimate',
                               hardware_id=self.cfg['hardware_id'])
         flags = list(e.flags)
         if self._joint_missing:
@@ -314,8 +336,8 @@ class SpallEstimatorNode(Node):
 
 
 def main(args=None) -> int:
-    """Run the estimator node until shutdown."""
-    return spin_node(SpallEstimatorNode, args, name='spall_estimator')
+    """Run the estimator node (or one per name of ``bearings``) until shutdown."""
+    return spin_node(SpallEstimatorNode, args, name='spall_estimator', bearings=True)
 
 
 if __name__ == '__main__':

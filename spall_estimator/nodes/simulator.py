@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import sys
 import time
 
 from rcl_interfaces.msg import SetParametersResult
@@ -35,6 +36,7 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from spall_estimator.config import bearing_from_parameters
 from spall_estimator.nodes.common import check_update, declare_bearing_node, frame_message
+from spall_estimator.nodes.common import params_files_of, ros_arguments
 from spall_estimator.nodes.common import spin_node
 from spall_estimator.parameters import OPERATING_PARAMS, SIMULATOR_DEFAULTS, SIMULATOR_PARAMS
 from spall_estimator.simulation.sensor import sensor_options
@@ -52,7 +54,8 @@ class BearingSimulatorNode(Node):
 
     def __init__(self) -> None:
         super().__init__('bearing_simulator')
-        self.cfg = declare_bearing_node(self, SIMULATOR_PARAMS, SIMULATOR_DEFAULTS)
+        self.cfg = declare_bearing_node(self, SIMULATOR_PARAMS, SIMULATOR_DEFAULTS,
+                                        params_files_of(ros_arguments(sys.argv)))
         bearing = bearing_from_parameters(self.cfg)
         c = self.cfg
         self.sim = BearingSimulator(bearing, c['spall.width'], c['shaft_speed'],
