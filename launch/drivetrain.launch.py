@@ -15,7 +15,7 @@
 """
 Monitor a drivetrain: one estimator process serving every bearing, optionally simulated.
 
-    ros2 launch spall_estimator drivetrain.launch.py bearings:=wheel_fl,wheel_fr \\
+    ros2 launch spall_estimator drivetrain.launch.py bearings:=wheel_fl,wheel_fr
         params_file:=site.yaml simulate:=true
 
 ``bearings`` is a comma-separated list of names; each becomes a namespace

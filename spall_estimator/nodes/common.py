@@ -248,10 +248,10 @@ def placements(name: str, argv: Sequence[str] | None) -> list[Placement]:
         return [Placement(None, node_name, params_files=files)]
     for bearing in names:
         if not _TOKEN.match(bearing):
-            raise ValueError(f"bearings: {bearing!r} is not a valid name (a letter, then "
+            raise ValueError(f'bearings: {bearing!r} is not a valid name (a letter, then '
                              'letters, digits or underscores): it becomes a namespace')
     if len(set(names)) != len(names):
-        raise ValueError(f"bearings: names repeat in {names}")
+        raise ValueError(f'bearings: names repeat in {names}')
     cli = ['--ros-args', *_unplaced(ros_args)]
     return [Placement(b, node_name, f'{base}/{b}', cli, files) for b in names]
 

@@ -25,7 +25,7 @@ timed by the frames' own stamps, so live, replayed and faster-than-real-time str
 give the same answers.
 
     ros2 run spall_estimator estimator --ros-args --params-file config/table1.yaml
-    ros2 run spall_estimator estimator --ros-args -p "bearings:=[wheel_fl, wheel_fr]" \\
+    ros2 run spall_estimator estimator --ros-args -p "bearings:=[wheel_fl, wheel_fr]"
         --params-file config/table1.yaml
 
 The second serves two bearings in one process, one node each in its own namespace
