@@ -279,6 +279,10 @@ ESTIMATOR_PARAMS: tuple[ParamSpec, ...] = (
               'half of the ball passes resolved), follow the impacts from period to period, '
               'align the passages on them and time A and D on their average (up to 1000 '
               'passages; window.seconds applies).', read_only=True),
+    ParamSpec('output.min_period', float, 'Least stream time between two evaluations of '
+              'the windowed estimate, and so between two spall/width messages [s]; 0 for '
+              'every update (the estimate costs more than the detection).', minimum=0.0,
+              maximum=3600.0),
     ParamSpec('hardware_id', str, 'Identifier of the monitored bearing.', read_only=True),
     ParamSpec('qos.reliability', str, "Reliability of the accel subscription: 'reliable' "
               "or 'best_effort'.", choices=('reliable', 'best_effort'), read_only=True),
@@ -300,7 +304,7 @@ ESTIMATOR_DEFAULTS = {'sample_rate': 51200.0, 'speed.source': 'joint_states',
                       'health.warn_width': 0.001,
                       'health.error_width': 0.003, 'detector.impact_sharpness': 0.7,
                       'detector.equalise': True, 'detector.ensemble': True,
-                      'hardware_id': 'bearing',
+                      'output.min_period': 0.1, 'hardware_id': 'bearing',
                       'qos.reliability': 'reliable'}
 
 #: the process-level list of bearings (nodes/common.py: one node per name)
@@ -309,6 +313,12 @@ BEARINGS_SPEC = ParamSpec(
     'its own namespace (/<name>/accel, /<name>/spall/width, ...), with its own parameters '
     "(a file section '/<name>/<node>'; '/**' shared) and hardware_id; unset for one node "
     'as started.', read_only=True)
+
+#: the process-level executor (nodes/common.py)
+EXECUTOR_SPEC = ParamSpec(
+    'executor', str, "Executor of the process's nodes: 'events' (rclpy's EventsExecutor, in "
+    "C++: about half the CPU per message) or 'single_threaded' (rclpy's Python one).",
+    choices=('events', 'single_threaded'), read_only=True)
 
 #: parameters every rclpy node declares by itself (a file written by ros2 param dump has them)
 ROS_NODE_PARAMS: tuple[ParamSpec, ...] = (

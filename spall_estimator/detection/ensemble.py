@@ -690,6 +690,11 @@ class BallPassLine:
             self._env = np.concatenate([self._env, x[:whole].reshape(-1, self._down)
                                         .mean(axis=1)])[-self._keep:]
 
+    @property
+    def full(self) -> bool:
+        """Whether the kept envelope spans its whole ``seconds`` [bool]."""
+        return self._env.size >= self._keep
+
     def line_db(self, ball_pass_hz: float) -> float:
         """
         Prominence of the ball-pass line [dB]; NaN with under 2 s of envelope.

@@ -36,11 +36,11 @@ from collections import deque
 from dataclasses import dataclass, field
 from functools import lru_cache
 import math
+from statistics import NormalDist
 from typing import Iterable
 
 import numpy as np
 import numpy.typing as npt
-from scipy.stats import norm
 
 from spall_estimator.detection import kernels
 from spall_estimator.detection.detector import DetectorSettings, EventDetector, UNRESOLVED
@@ -88,6 +88,13 @@ ENSEMBLE_EVERY = 96
 #: than MIN_DETECTION_RATE of its ball passes (or than 6): a clean stream does not pay for
 #: it [s]
 TRACK_SECONDS = 2.0
+
+#: once the squared envelope spans its 10 s, the impact tracker (the costly part of a
+#: stream without single passages: a healthy bearing, mostly) runs only while the
+#: ball-pass line stands this high; the ensemble's estimate needs LINE_DB anyway [dB]
+LINE_GATE_DB = LINE_DB - 3.0
+#: stream time between two looks at the ball-pass line for the gate [s]
+LINE_GATE_SECONDS = 1.0
 
 #: a window whose passages are fewer than this share of the ball passes it spans rests on
 #: the few passages the detector could resolve: through a resonant chain or in noise those
@@ -318,6 +325,12 @@ class Estimate:
     line_db: float = math.nan
 
 
+@lru_cache(maxsize=16)
+def _normal_quantile(p: float) -> float:
+    """Quantile of the standard normal distribution (stdlib: scipy.stats is slow per call)."""
+    return NormalDist().inv_cdf(p)
+
+
 def median_interval(values: Iterable[float], level: float = 0.95) -> tuple[float, float, float]:
     """
     Median and a distribution-free confidence interval for it.
@@ -326,15 +339,15 @@ def median_interval(values: Iterable[float], level: float = 0.95) -> tuple[float
     :param level: confidence level, in (0, 1).
     :returns: ``(median, low, high)``; for fewer than 6 values the interval is the range.
     """
-    x = np.sort(np.asarray(list(values), dtype=float))
-    n = x.size
+    x = sorted(float(v) for v in values)
+    n = len(x)
     if n == 0:
         return math.nan, math.nan, math.nan
-    med = float(np.median(x))
+    med = x[n // 2] if n % 2 else 0.5 * (x[n // 2 - 1] + x[n // 2])
     if n < 6:
         return med, float(x[0]), float(x[-1])
     # the number of values below the median is binomial(n, 1/2): its normal approximation
-    z = float(norm.ppf(0.5 + level / 2.0))
+    z = _normal_quantile(0.5 + level / 2.0)
     k = int(math.floor((n - z * math.sqrt(n)) / 2.0))
     k = max(k, 0)
     return med, float(x[k]), float(x[n - 1 - k])
@@ -401,6 +414,8 @@ class SpallEstimator:
         self._ens: tuple[tuple, EnsembleTiming | None, float] = ((), None, math.nan)
         self._ens_depth: tuple[int, float] = (-1, math.nan)   # (tracker total, depth)
         self._changes = 0                       # load or method changes (revision)
+        self._peak: tuple[tuple, float] = ((), math.nan)   # (window state, impact peak)
+        self._gate = (-math.inf, math.nan)      # (stream time, ball-pass line [dB]) of the gate
         self._check_load(radial_load)
 
     # ------------------------------------------------------------ operating point
@@ -533,9 +548,11 @@ class SpallEstimator:
             self._started = float(t0)
         if fresh.size and self._tracking(float(shaft_hz)):
             self._line.process(fresh)
-            self._tracker.process(i0, fresh, self._detector.time_origin, float(shaft_hz),
-                                  self.bearing.ball_pass_frequency_outer(float(shaft_hz)),
-                                  self._tti_window(float(shaft_hz))[1])
+            if self._line_allows(float(shaft_hz)):
+                self._tracker.process(i0, fresh, self._detector.time_origin,
+                                      float(shaft_hz),
+                                      self.bearing.ball_pass_frequency_outer(float(shaft_hz)),
+                                      self._tti_window(float(shaft_hz))[1])
         if found:
             self._quiet_since = self._stream_end
         self.n_rejected += len(rejected)
@@ -578,7 +595,7 @@ class SpallEstimator:
         """
         widths = [p.width for p in self._window]
         med, lo, hi = median_interval(widths)
-        tti = float(np.median([p.tti_ad for p in self._window])) if widths else math.nan
+        tti = median_interval([p.tti_ad for p in self._window])[0] if widths else math.nan
         flags = set(self._flags)
         eq = self._equaliser
         sharp = [p.sharpness for p in self._window if math.isfinite(p.sharpness)]
@@ -636,6 +653,15 @@ class SpallEstimator:
         span = min(TRACK_SECONDS, now - self._started)
         passes = span * self.bearing.ball_pass_frequency_outer(shaft_hz)
         return len(self._found_t) < max(6.0, MIN_DETECTION_RATE * passes)
+
+    def _line_allows(self, shaft_hz: float) -> bool:
+        """Whether the ball-pass line (or too short an envelope to tell) lets the tracker run."""
+        if not self._line.full:
+            return True
+        if not self._gate[0] <= self._stream_end < self._gate[0] + LINE_GATE_SECONDS:
+            line = self._line.line_db(self.bearing.ball_pass_frequency_outer(shaft_hz))
+            self._gate = (self._stream_end, line)
+        return not self._gate[1] < LINE_GATE_DB
 
     def _ensemble(self) -> tuple[EnsembleTiming | None, float]:
         """
@@ -722,5 +748,8 @@ class SpallEstimator:
         return (self._stream_end - self._quiet_since) / period
 
     def _impact_peak(self) -> float:
-        peaks = [-p.peak_d for p in self._window if math.isfinite(p.peak_d)]
-        return float(np.median(peaks)) if peaks else math.nan
+        key = (self._n_found, self._changes, len(self._window))
+        if self._peak[0] != key:
+            peaks = [-p.peak_d for p in self._window if math.isfinite(p.peak_d)]
+            self._peak = (key, median_interval(peaks)[0] if peaks else math.nan)
+        return self._peak[1]

@@ -12,4 +12,16 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""ROS 2 nodes: thin rclpy adapters over the ROS-free core."""
+"""
+ROS 2 nodes: thin rclpy adapters over the ROS-free core.
+
+A node's numerical work is small and serial; OpenBLAS's worker threads (two here) spin
+after every small matrix product, which cost a node 1.5-5% of a core for nothing
+(BENCHMARKS.md, issue 14). So the nodes use one BLAS thread unless the environment says
+otherwise; this runs before numpy is imported.
+"""
+
+import os
+
+for _name in ('OPENBLAS_NUM_THREADS', 'OMP_NUM_THREADS', 'MKL_NUM_THREADS'):
+    os.environ.setdefault(_name, '1')

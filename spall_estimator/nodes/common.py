@@ -216,9 +216,9 @@ def _unplaced(ros_args: Sequence[str]) -> list[str]:
     return out
 
 
-def placements(name: str, argv: Sequence[str] | None) -> list[Placement]:
+def placements(name: str, argv: Sequence[str] | None) -> tuple[list[Placement], str]:
     """
-    Read the ``bearings`` parameter and place one node per bearing.
+    Read the ``bearings`` and ``executor`` parameters and place one node per bearing.
 
     Without ``bearings`` the process runs one node as started. With it, each bearing
     gets its node, named as the process's node, in the namespace
@@ -227,17 +227,21 @@ def placements(name: str, argv: Sequence[str] | None) -> list[Placement]:
 
     :param name: the node's name.
     :param argv: the command line (``None``: ``sys.argv``).
-    :returns: the placements.
+    :returns: the placements and the executor's kind.
     :raises ValueError: for a malformed ``bearings`` list, naming it.
     """
     from rclpy.parameter import Parameter
-    from spall_estimator.parameters import BEARINGS_SPEC
+    from spall_estimator.parameters import BEARINGS_SPEC, EXECUTOR_SPEC
 
     ros_args = ros_arguments(sys.argv if argv is None else argv)
     probe = Node(name, start_parameter_services=False, enable_rosout=False)
     try:
         value = probe.declare_parameter('bearings', Parameter.Type.STRING_ARRAY,
                                         descriptor(BEARINGS_SPEC)).value
+        kind = probe.declare_parameter('executor', 'events', descriptor(EXECUTOR_SPEC)).value
+        problem = EXECUTOR_SPEC.check(kind)
+        if problem is not None:
+            raise ValueError(problem)
         base = probe.get_namespace().rstrip('/')
         node_name = probe.get_name()
     finally:
@@ -245,7 +249,7 @@ def placements(name: str, argv: Sequence[str] | None) -> list[Placement]:
     files = params_files_of(ros_args)
     names = [str(v) for v in (value or [])]
     if not names or names == ['']:
-        return [Placement(None, node_name, params_files=files)]
+        return [Placement(None, node_name, params_files=files)], kind
     for bearing in names:
         if not _TOKEN.match(bearing):
             raise ValueError(f'bearings: {bearing!r} is not a valid name (a letter, then '
@@ -253,7 +257,7 @@ def placements(name: str, argv: Sequence[str] | None) -> list[Placement]:
     if len(set(names)) != len(names):
         raise ValueError(f'bearings: names repeat in {names}')
     cli = ['--ros-args', *_unplaced(ros_args)]
-    return [Placement(b, node_name, f'{base}/{b}', cli, files) for b in names]
+    return [Placement(b, node_name, f'{base}/{b}', cli, files) for b in names], kind
 
 
 def spin_node(factory: Callable[..., Node], args: Sequence[str] | None = None,
@@ -285,16 +289,19 @@ def spin_node(factory: Callable[..., Node], args: Sequence[str] | None = None,
         signal.signal(sig, lambda signum, _frame: stop.append(signum))
     nodes: list[Node] = []
     who = name
-    executor = SingleThreadedExecutor()
+    executor = None
     try:
         if bearings:
-            for place in placements(name, args):
+            places, kind = placements(name, args)
+            executor = make_executor(kind)
+            for place in places:
                 if stop:
                     break
                 who = place.namespace.lstrip('/') + '/' + name if place.bearing else name
                 nodes.append(factory(place))
                 executor.add_node(nodes[-1])
         else:
+            executor = make_executor('single_threaded')
             nodes.append(factory())
             executor.add_node(nodes[-1])
         who = name
@@ -320,13 +327,33 @@ def spin_node(factory: Callable[..., Node], args: Sequence[str] | None = None,
     return 0
 
 
-def _teardown(executor: SingleThreadedExecutor, nodes: Sequence[Node]) -> None:
+def _teardown(executor: Any, nodes: Sequence[Node]) -> None:
     """Destroy the nodes that were built and shut rclpy down, the Jazzy way."""
     for node in nodes:
-        executor.remove_node(node)
+        if executor is not None:
+            executor.remove_node(node)
         node.destroy_node()
-    executor.shutdown(timeout_sec=0.0)
+    if executor is not None:
+        executor.shutdown(timeout_sec=0.0)
     rclpy.try_shutdown()
+
+
+def make_executor(kind: str) -> Any:
+    """
+    Build the executor of a process.
+
+    :param kind: ``events`` (rclpy's EventsExecutor, written in C++: about half the CPU
+        per message of the Python one; the single-threaded one where this rclpy lacks it)
+        or ``single_threaded``.
+    :returns: the executor.
+    """
+    if kind == 'events':
+        try:
+            from rclpy.experimental import EventsExecutor
+            return EventsExecutor()
+        except ImportError:
+            pass
+    return SingleThreadedExecutor()
 
 
 def known_parameters() -> tuple[ParamSpec, ...]:
@@ -337,10 +364,10 @@ def known_parameters() -> tuple[ParamSpec, ...]:
         ``bearings``, and what rclpy declares by itself).
     """
     from spall_estimator.parameters import BEARING_PARAMS, BEARINGS_SPEC, ESTIMATOR_PARAMS
-    from spall_estimator.parameters import OPERATING_PARAMS, ROS_NODE_PARAMS
+    from spall_estimator.parameters import EXECUTOR_SPEC, OPERATING_PARAMS, ROS_NODE_PARAMS
     from spall_estimator.parameters import SIMULATOR_PARAMS
     return (BEARING_PARAMS + OPERATING_PARAMS + SIMULATOR_PARAMS + ESTIMATOR_PARAMS
-            + ROS_NODE_PARAMS + (BEARINGS_SPEC,))
+            + ROS_NODE_PARAMS + (BEARINGS_SPEC, EXECUTOR_SPEC))
 
 
 def check_parameter_files(node: Node, files: Sequence[str]) -> None:

@@ -16,7 +16,8 @@
 ``estimator``: the spall estimator node (``spall_estimator``).
 
 Subscribes ``accel`` (frames) and ``joint_states``; publishes ``spall/width``
-(``std_msgs/Float64``, m, the windowed estimate, on every update),
+(``std_msgs/Float64``, m, the windowed estimate, on every update, at most once per
+``output.min_period`` of stream),
 ``spall/time_to_impact`` (``std_msgs/Float64``, s, the A-to-D time of every
 passage) and ``/diagnostics`` (1 Hz): ``<node>: Input stream`` and ``<node>: Spall
 estimate``, ``<node>`` the node's name with its namespace (``spall_estimator`` in the
@@ -40,6 +41,7 @@ import sys
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+import numpy as np
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
@@ -59,6 +61,9 @@ from std_msgs.msg import Float64, Float64MultiArray
 OK, WARN, ERROR, STALE = (DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR,
                           DiagnosticStatus.STALE)
 STALE_AFTER_S = 2.0
+#: frames are joined into blocks of this much stream before detection [s]: the core's cost
+#: is mostly per call (2.5% of a core in 1024-sample calls at 51.2 kHz, 1.4% in 4096)
+BLOCK_SECONDS = 0.08
 SPEED_MAX_AGE_S = 1.0
 
 
@@ -115,6 +120,12 @@ class SpallEstimatorNode(Node):
         # stream bookkeeping
         self.frames = 0
         self._revision = -1
+        self._published_t = -math.inf    # stream time of the last estimate [s]
+        # frames wait until BLOCK_SECONDS of stream are pending: the core costs per call
+        self._pending: list[np.ndarray] = []
+        self._pending_n = 0
+        self._pending_t0 = 0.0
+        self._pending_speed: float | None = None
         self.dropped = 0
         self.bad = 0
         self.rate_mismatch = 0
@@ -195,6 +206,8 @@ class SpallEstimatorNode(Node):
             self._handle_frame(msg)
         except Exception as err:  # noqa: B902 - a bad frame must never stop the node
             self.internal_errors += 1
+            self._pending.clear()
+            self._pending_n = 0
             self.core.reset_stream()
             self._say('internal', f'frame dropped after an unexpected error: '
                       f'{type(err).__name__}: {err}', True)
@@ -219,12 +232,12 @@ class SpallEstimatorNode(Node):
             if frame.seq == self._last_seq + 1:
                 if self._next_t is not None and frame.t0 < self._next_t - 0.5 / frame.sample_rate:
                     self._say('time', 'frame stamps went backwards: the stream restarts')
-                    self.core.reset_stream()
+                    self._restart()
             elif frame.seq > self._last_seq + 1:
                 self.dropped += frame.seq - self._last_seq - 1
                 self._say('gap', f'{frame.seq - self._last_seq - 1} frames lost before seq '
                           f'{frame.seq}')
-                self.core.reset_stream()
+                self._restart()
             elif frame.seq == self._last_seq:
                 self._say('repeat', f'frame seq {frame.seq} repeated: dropped')
                 self.bad += 1
@@ -233,16 +246,44 @@ class SpallEstimatorNode(Node):
                 self.restarts += 1
                 self._say('restart', f'seq went back from {self._last_seq} to {frame.seq}: '
                           'the source restarted')
-                self.core.reset_stream()
+                self._restart()
         self._last_seq = frame.seq
         self._next_t = frame.t0 + frame.duration
         self.frames += 1
-        passes = self.core.process(frame.samples, frame.t0, self._shaft_hz(frame.t0))
+        speed = self._shaft_hz(frame.t0)
+        if self._pending and speed != self._pending_speed:
+            self._flush()
+        if not self._pending:
+            self._pending_t0, self._pending_speed = frame.t0, speed
+        self._pending.append(frame.samples)
+        self._pending_n += frame.samples.size
+        if self._pending_n >= BLOCK_SECONDS * frame.sample_rate:
+            self._flush()
+
+    def _restart(self) -> None:
+        """Process what is pending, then start the stream anew (a gap, a restart)."""
+        self._flush()
+        self.core.reset_stream()
+
+    def _flush(self) -> None:
+        """Run the core on the pending frames (joined: per call it costs the same)."""
+        if not self._pending:
+            return
+        x = self._pending[0] if len(self._pending) == 1 else np.concatenate(self._pending)
+        t0, speed = self._pending_t0, self._pending_speed
+        self._pending.clear()
+        self._pending_n = 0
+        passes = self.core.process(x, t0, speed)
         for p in passes:
             self.tti_pub.publish(Float64(data=float(p.tti_ad)))
-        if self.core.revision != self._revision:
-            # new passages, or a new timing of the ensemble
+        t_end = t0 + x.size / self.cfg['sample_rate']
+        due = t_end >= self._published_t + self.cfg['output.min_period'] or \
+            t_end < self._published_t
+        if self.core.revision != self._revision and due:
+            # new passages, or a new timing of the ensemble (the estimate is evaluated at
+            # most once per output.min_period of stream: it costs more than the detection)
             self._revision = self.core.revision
+            self._published_t = t_end
             est = self.core.estimate()
             # a width from a handful of passages, or from the few a noisy stream lets
             # through, is not published (diagnostics still show it, flagged)
