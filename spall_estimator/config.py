@@ -124,6 +124,20 @@ def flatten(tree: Mapping[str, Any], prefix: str = '') -> dict[str, Any]:
     return out
 
 
+class _ParameterLoader(yaml.SafeLoader):
+    """
+    YAML's safe loader, reading ``!!python/tuple`` as a list.
+
+    launch_ros writes a launch file's parameter dictionaries into a temporary file with
+    ``yaml.dump``, and its lists as tuples: rcl reads them as arrays, and so must we.
+    """
+
+
+_ParameterLoader.add_constructor(
+    'tag:yaml.org,2002:python/tuple',
+    lambda loader, node: loader.construct_sequence(node))
+
+
 def _read_yaml(p: Path) -> Mapping[str, Any]:
     try:
         text = p.read_text(encoding='utf-8')
@@ -134,7 +148,7 @@ def _read_yaml(p: Path) -> Mapping[str, Any]:
     except UnicodeDecodeError as err:
         raise ConfigError(f'configuration file {p} is not UTF-8 text') from err
     try:
-        doc = yaml.safe_load(text)
+        doc = yaml.load(text, Loader=_ParameterLoader)
     except yaml.YAMLError as err:
         where = getattr(err, 'problem_mark', None)
         at = f' at line {where.line + 1}' if where is not None else ''

@@ -85,3 +85,19 @@ def test_malformed_files(tmp_path, text, message):
 def test_missing_file(tmp_path):
     with pytest.raises(ConfigError, match='does not exist'):
         load_config(tmp_path / 'nope.yaml')
+
+
+def test_launch_ros_parameter_files_are_read(tmp_path):
+    # launch_ros dumps a launch file's parameter dictionaries with yaml.dump, lists as
+    # tuples (!!python/tuple); rcl reads them as arrays, so must the strict loader
+    import yaml
+    from spall_estimator.config import node_parameters_of_file
+    path = write(tmp_path, yaml.dump({'/**': {'ros__parameters': {
+        'bearings': ('wheel_fl', 'wheel_fr'), 'shaft_speed': 25.0}}}))
+    assert '!!python/tuple' in path.read_text()
+    values = node_parameters_of_file(path, '/spall_estimator')
+    assert values == {'bearings': ['wheel_fl', 'wheel_fr'], 'shaft_speed': 25.0}
+    # other Python tags stay refused
+    path.write_text("/**:\n  ros__parameters:\n    x: !!python/object:os.system 'ls'\n")
+    with pytest.raises(ConfigError, match='not valid YAML'):
+        node_parameters_of_file(path, '/spall_estimator')
