@@ -207,6 +207,9 @@ SIMULATOR_PARAMS: tuple[ParamSpec, ...] = (
               maximum=1_000_000, read_only=True),
     ParamSpec('spall.width', float, 'Simulated spall width, the distance between the '
               "edges' centres; 0 for a healthy bearing [m].", minimum=0.0, maximum=0.02),
+    ParamSpec('spall.growth_rate', float, 'Growth of the simulated spall width from '
+              'spall.width on [m/s]; 0 for a spall that does not grow.', minimum=0.0,
+              maximum=1e-3),
     ParamSpec('model', str, 'Simulation model: general (multi-body, Sect. 3) or reduced '
               '(Sect. 2.3).', choices=('general', 'reduced'), read_only=True),
     ParamSpec('noise.std', float, 'White sensor noise standard deviation [m/s^2].',
@@ -279,6 +282,11 @@ ESTIMATOR_PARAMS: tuple[ParamSpec, ...] = (
               'half of the ball passes resolved), follow the impacts from period to period, '
               'align the passages on them and time A and D on their average (up to 1000 '
               'passages; window.seconds applies).', read_only=True),
+    ParamSpec('history.path', str, 'SQLite file that keeps every estimate update, so the '
+              'trend goes on across restarts [path]; empty for none. A damaged or foreign '
+              'file is set aside (renamed) and a new one started.', read_only=True),
+    ParamSpec('trend.seconds', float, 'Stream time of history the growth rate is fitted '
+              'over, back from the newest estimate [s].', minimum=1.0, maximum=3.2e8),
     ParamSpec('output.min_period', float, 'Least stream time between two evaluations of '
               'the windowed estimate, and so between two spall/width messages [s]; 0 for '
               'every update (the estimate costs more than the detection).', minimum=0.0,
@@ -289,6 +297,7 @@ ESTIMATOR_PARAMS: tuple[ParamSpec, ...] = (
 )
 
 SIMULATOR_DEFAULTS = {'sample_rate': 51200.0, 'frame_size': 1024, 'spall.width': 0.002,
+                      'spall.growth_rate': 0.0,
                       'model': 'general', 'noise.std': 0.0, 'seed': 0, 'realtime': True,
                       # (no empty lists: rclpy cannot type them, and a parameter left
                       # without a value breaks ros2 param dump)
@@ -305,6 +314,7 @@ ESTIMATOR_DEFAULTS = {'sample_rate': 51200.0, 'speed.source': 'joint_states',
                       'health.error_width': 0.003, 'detector.impact_sharpness': 0.7,
                       'detector.equalise': True, 'detector.ensemble': True,
                       'output.min_period': 0.1, 'hardware_id': 'bearing',
+                      'history.path': '', 'trend.seconds': 86400.0,
                       'qos.reliability': 'reliable'}
 
 #: the process-level list of bearings (nodes/common.py: one node per name)

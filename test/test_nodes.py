@@ -390,3 +390,45 @@ def test_a_dump_file_restarts_the_node_with_the_same_values(node, ros_env, tmp_p
         code, log = stop(again)
     assert code == 0, log
     assert after == before
+
+
+def test_a_growing_spall_and_a_history_that_survives_sigkill(node, ros_env, tmp_path):
+    # the simulator grows a 1.5 mm spall by 50 um/s; the estimator keeps its estimates in
+    # history.path, publishes spall/growth_rate (within 10% of the truth), is killed with
+    # SIGKILL, and restarted on the same file goes on with the trend where it was
+    from spall_estimator.transport.history import read_history
+    path = tmp_path / 'history.db'
+    rates = []
+    node.create_subscription(Float64, 'spall/growth_rate', lambda m: rates.append(m.data), 10)
+    diag = diagnostics_listener(node)
+    history = ('-p', f'history.path:={path}', '-p', 'trend.seconds:=600.0', '-p',
+               'health.error_width:=0.006')
+    est = start('estimator', ros_env, *history)
+    sim = start('simulator', ros_env, '-p', 'spall.width:=0.0015', '-p',
+                'spall.growth_rate:=5e-05')
+    try:
+        assert spin_until(node, lambda: len(rates) >= 3, 30)
+        killed_at = time.time()
+        est.kill()
+        est.wait(timeout=10)
+        rows = read_history(path)
+        assert len(rows) > 50
+        # at most the last second of estimates is lost
+        assert killed_at - rows[-1].stamp_s < 1.5
+        before = len(rows)
+        rates.clear()
+        est = start('estimator', ros_env, *history)
+        assert spin_until(node, lambda: len(rates) >= 2, 30)
+        status = diag['spall_estimator: Spall estimate']
+    finally:
+        stop(sim)
+        code, log = stop(est)
+    assert code == 0, log
+    assert f'resumed {before}' in log or 'resumed' in log
+    assert_allclose(rates[-1], 5e-5, rtol=0.10)
+    values = {kv.key: kv.value for kv in status.values}
+    assert_allclose(float(values['Growth rate (mm/h)']), 180.0, rtol=0.10)
+    assert float(values['Growth rate low (mm/h)']) <= 180.0 <= float(
+        values['Growth rate high (mm/h)'])
+    assert float(values['Time to error width (h)']) > 0.0
+    assert len(read_history(path)) > before

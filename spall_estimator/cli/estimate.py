@@ -31,13 +31,15 @@ import math
 import numpy as np
 
 from spall_estimator.cli.common import add_config_argument, add_input_arguments
-from spall_estimator.cli.common import open_stream, operating_point
+from spall_estimator.cli.common import open_stream, operating_point, positive_float
 from spall_estimator.detection.detector import DetectorSettings
 from spall_estimator.detection.ensemble import EnsembleSettings
 from spall_estimator.detection.equaliser import EqualiserSettings
 from spall_estimator.errors import BagError, ConfigError
 from spall_estimator.estimation.estimator import DEFAULT_METHOD, ESTIMATOR_METHODS
 from spall_estimator.estimation.estimator import SpallEstimator
+from spall_estimator.estimation.trend import growth_trend
+from spall_estimator.parameters import ESTIMATOR_DEFAULTS
 from spall_estimator.transport import bags
 from spall_estimator.transport import frames as ff
 
@@ -71,6 +73,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--no-ensemble', action='store_true',
                         help='do not fall back to the ensemble of aligned passages where '
                         'single passages drown in noise')
+    parser.add_argument('--error-width', type=positive_float,
+                        default=ESTIMATOR_DEFAULTS['health.error_width'], metavar='M',
+                        help='width whose time of arrival the growth trend projects [m] '
+                        f"(default {ESTIMATOR_DEFAULTS['health.error_width']:g}, as the node)")
     parser.add_argument('--json', action='store_true', help='print one JSON object')
 
 
@@ -162,6 +168,8 @@ def run(args: argparse.Namespace) -> int:
     feeder.flush()
     e = est.estimate()
     passes = est.passes
+    # the growth over the passages themselves (independent, unlike overlapping windows)
+    trend = growth_trend([p.t_d for p in passes], [p.width for p in passes], args.error_width)
     result = {
         'width_m': _num(e.width), 'width_ci_m': [_num(e.ci[0]), _num(e.ci[1])],
         'tti_s': _num(e.tti_ad), 'n_passes': e.n_passes, 'n_rejected': e.n_rejected,
@@ -172,6 +180,9 @@ def run(args: argparse.Namespace) -> int:
         'chain_modes_hz': [m.frequency for m in e.chain_modes],
         'impact_sharpness': _num(e.sharpness),
         'snr': _num(e.snr), 'ball_pass_line_db': _num(e.line_db), 'basis': e.basis,
+        'growth_rate_m_s': _num(trend.rate),
+        'growth_rate_ci_m_s': [_num(trend.ci[0]), _num(trend.ci[1])],
+        'time_to_error_s': _num(trend.time_to_error), 'error_width_m': args.error_width,
         'passes': [{'t_a': p.t_a, 't_d': p.t_d, 'tti_s': p.tti_ad, 'width_m': p.width,
                     'flags': list(p.flags)} for p in passes],
     }
@@ -182,7 +193,12 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _num(x: float) -> float | None:
+def args_error(r: dict) -> str:
+    """Give the error width of a result in mm, as text."""
+    return f'{r["error_width_m"] * 1e3:g}'
+
+
+def _num(x: float | None) -> float | None:
     return None if x is None or not math.isfinite(x) else float(x)
 
 
@@ -215,7 +231,20 @@ def _summary(label: str, r: dict) -> None:
               + ', '.join(f'{f:.0f}' for f in r['chain_modes_hz']) + ' Hz')
     print(f'  {r["n_passes"]} passages, {r["n_rejected"]} rejected; flags: '
           f'{", ".join(r["flags"]) or "none"}')
+    if r['growth_rate_m_s'] is not None:
+        lo, hi = r['growth_rate_ci_m_s']
+        tte = r['time_to_error_s']
+        left = (f'; {args_error(r)} mm reached in {tte / 3600:.4g} h at that rate'
+                if tte is not None else '; not growing')
+        print(f'  growth {r["growth_rate_m_s"] * 3.6e6:.4g} mm/h (95% interval '
+              f'{lo * 3.6e6:.4g} to {hi * 3.6e6:.4g} mm/h){left}')
     truth = r.get('truth') or {}
-    if 'width_m' in truth:
+    if truth.get('growth_rate_m_s'):
+        g = truth['growth_rate_m_s']
+        got = r['growth_rate_m_s']
+        error = f': rate error {100 * (got / g - 1):+.2f}%' if got is not None else ''
+        print(f'  simulated width {truth["width_m"] * 1e3:g} mm at the start, growing '
+              f'{g * 3.6e6:.4g} mm/h{error}')
+    elif 'width_m' in truth:
         print(f'  simulated width {truth["width_m"] * 1e3:g} mm: error '
               f'{100 * (r["width_m"] / truth["width_m"] - 1):+.2f}%')

@@ -49,6 +49,8 @@ SUBCOMMANDS: dict[str, str] = {
     'report': 'Draw a report of a bag or a recording: passages with A and D, the '
               'times-to-impact, the estimate over time.',
     'sweep': 'Sweep the general model over widths, loads and speeds into one CSV.',
+    'trend': "Plot a bearing's estimate history with its growth trend and the projected "
+             'error width.',
 }
 #: module of a subcommand whose name is a Python keyword
 _MODULE = {'import': 'import_recording'}

@@ -68,6 +68,7 @@ def run(args: argparse.Namespace) -> int:
     est = None
     kept, kept_t0 = [], None
     history = []  # (t, width, lo, hi)
+    early = []    # passages found in the kept first seconds
     for item in reader.items():
         if isinstance(item, bags.SpeedSample):
             speed = speed if args.shaft_hz is not None else item.shaft_hz
@@ -80,7 +81,10 @@ def run(args: argparse.Namespace) -> int:
             kept_t0 = item.t0
         if item.t0 - kept_t0 < KEEP_SECONDS:
             kept.append(item.samples.copy())
-        if est.process(item.samples, item.t0, speed if speed is not None else default_hz):
+        found = est.process(item.samples, item.t0, speed if speed is not None else default_hz)
+        if item.t0 - kept_t0 < KEEP_SECONDS:
+            early.extend(found)
+        if found:
             e = est.estimate()
             if math.isfinite(e.width):
                 history.append((item.t0, e.width, e.ci[0], e.ci[1]))
@@ -93,7 +97,8 @@ def run(args: argparse.Namespace) -> int:
     e = est.estimate()
     fig = plt.figure(figsize=(12, 8))
     grid = fig.add_gridspec(2, 3)
-    shown = [p for p in passes if p.t_a > kept_t0 and p.t_d < t[-1]][:3]
+    # passages of the kept first seconds (the window holds the latest ones)
+    shown = [p for p in early if p.t_a > kept_t0 and p.t_d < t[-1]][:3]
     for k, p in enumerate(shown):
         ax = fig.add_subplot(grid[0, k])
         sel = (t > p.t_a - 0.5e-3) & (t < p.t_d + 0.8e-3)
@@ -118,8 +123,20 @@ def run(args: argparse.Namespace) -> int:
         ax.fill_between(h[:, 0] - kept_t0, h[:, 2] * 1e3, h[:, 3] * 1e3, alpha=0.3,
                         label='95% interval')
         ax.plot(h[:, 0] - kept_t0, h[:, 1] * 1e3, label=f'estimate ({args.method})')
+    from spall_estimator.estimation.trend import growth_trend
+    from spall_estimator.parameters import ESTIMATOR_DEFAULTS
+    error_width = ESTIMATOR_DEFAULTS['health.error_width']
+    # over the windowed estimates, binned a window's span apart (as the node does)
+    span = passes[-1].t_d - passes[0].t_d if len(passes) >= 2 else 0.0
+    trend = growth_trend([h[0] for h in history], [h[1] for h in history], error_width,
+                         min_spacing=span)
+    if math.isfinite(trend.rate):
+        xs = np.array([history[0][0], history[-1][0]])
+        ax.plot(xs - kept_t0, (trend.intercept + trend.rate * xs) * 1e3, color='tab:green',
+                lw=1, label=f'growth {trend.rate * 3.6e6:.3g} mm/h '
+                f'[{trend.ci[0] * 3.6e6:.3g}, {trend.ci[1] * 3.6e6:.3g}]')
     truth = (reader.truth or {}).get('width_m')
-    if truth:
+    if truth and not (reader.truth or {}).get('growth_rate_m_s'):
         ax.axhline(truth * 1e3, color='k', ls='--', lw=1, label='simulated width')
     ax.set_xlabel('stream time [s]')
     ax.set_ylabel('spall width [mm]')

@@ -48,6 +48,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     """
     parser.add_argument('--width', type=non_negative_float, required=True, metavar='M',
                         help='spall width [m] (0 for a healthy bearing)')
+    parser.add_argument('--growth-rate', type=non_negative_float, default=0.0, metavar='M/S',
+                        help='the spall grows at this rate from --width on [m/s] (default 0)')
     parser.add_argument('--duration', type=positive_float, required=True, metavar='S',
                         help='simulated time [s]')
     parser.add_argument('--out', required=True, metavar='BAG',
@@ -129,10 +131,12 @@ def run(args: argparse.Namespace) -> int:
                                sensor=sensor_options(chain_parameters(args)), seed=args.seed)
     except ValueError as err:
         raise ConfigError(str(err)) from err
+    sim.set_growth(args.growth_rate)
     start = args.start_stamp if args.start_stamp is not None else math.floor(time.time())
     start_ns = int(round(start * 1e9))
     n_frames = max(1, int(math.ceil(args.duration * args.sample_rate / args.frame_size)))
-    truth = {'width_m': args.width, 'shaft_hz': shaft_hz, 'load_n': load, 'model': args.model,
+    truth = {'width_m': args.width, 'growth_rate_m_s': args.growth_rate,
+             'shaft_hz': shaft_hz, 'load_n': load, 'model': args.model,
              'seed': args.seed, 'noise_std_m_s2': args.noise_std,
              'sensor': chain_parameters(args),
              'sample_rate_hz': args.sample_rate, 'frame_size': args.frame_size,

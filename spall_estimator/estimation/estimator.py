@@ -583,6 +583,11 @@ class SpallEstimator:
             self._tracker.total // ENSEMBLE_EVERY) + 10 ** 12 * self._changes
 
     @property
+    def shaft_hz(self) -> float:
+        """Shaft speed of the latest frame [Hz] (NaN before the first)."""
+        return self._speed_hz
+
+    @property
     def passes(self) -> list[PassageEstimate]:
         """Passages in the window, oldest first."""
         return list(self._window)

@@ -19,9 +19,27 @@ A node's numerical work is small and serial; OpenBLAS's worker threads (two here
 after every small matrix product, which cost a node 1.5-5% of a core for nothing
 (BENCHMARKS.md, issue 14). So the nodes use one BLAS thread unless the environment says
 otherwise; this runs before numpy is imported.
+
+Run as one of the package's executables, a SIGINT or SIGTERM that arrives while the
+executable is still importing (several seconds on a loaded machine) ends it at once
+with exit code 0, as ``ros2 launch`` expects of a clean stop; ``spin_node`` takes over
+once rclpy is initialised.
 """
 
 import os
+import signal
+import sys
+
+EXECUTABLES = ('simulator', 'estimator', 'replay', 'record')
 
 for _name in ('OPENBLAS_NUM_THREADS', 'OMP_NUM_THREADS', 'MKL_NUM_THREADS'):
     os.environ.setdefault(_name, '1')
+
+
+def _stop_while_starting(signum, frame):
+    raise SystemExit(0)
+
+
+if os.path.basename(sys.argv[0] if sys.argv else '') in EXECUTABLES:
+    for _sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(_sig, _stop_while_starting)

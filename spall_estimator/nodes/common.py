@@ -284,13 +284,21 @@ def spin_node(factory: Callable[..., Node], args: Sequence[str] | None = None,
     # Python handler calling rclpy can deadlock on the context's lock if the signal
     # lands inside rclpy.ok()
     stop: list[int] = []
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    building = [True]
+
+    def on_signal(signum: int, _frame: Any) -> None:
+        stop.append(signum)
+        if building[0]:
+            # nothing spins yet: abandon the start at once (a node's warm-up takes seconds)
+            raise _Stopped()
+
     for sig in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(sig, lambda signum, _frame: stop.append(signum))
+        signal.signal(sig, on_signal)
     nodes: list[Node] = []
     who = name
     executor = None
     try:
+        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
         if bearings:
             places, kind = placements(name, args)
             executor = make_executor(kind)
@@ -304,14 +312,16 @@ def spin_node(factory: Callable[..., Node], args: Sequence[str] | None = None,
             executor = make_executor('single_threaded')
             nodes.append(factory())
             executor.add_node(nodes[-1])
+        building[0] = False
         who = name
         while rclpy.ok() and not stop:
             executor.spin_once(timeout_sec=0.1)
             if until is not None and until(nodes[0]):
                 break
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
+    except (KeyboardInterrupt, ExternalShutdownException, _Stopped):
+        building[0] = False
     except Exception as err:  # noqa: B902 - sorted below: a stop, a refusal, or a bug
+        building[0] = False
         if stop or not rclpy.ok():
             # raised while stopping (the signal came while the node was being built, or
             # rclpy's executor met the context already shut down): a clean stop
@@ -325,6 +335,10 @@ def spin_node(factory: Callable[..., Node], args: Sequence[str] | None = None,
         return 2
     _teardown(executor, nodes)
     return 0
+
+
+class _Stopped(BaseException):
+    """A stop signal arrived while the nodes were being built (no ``except Exception`` eats it)."""
 
 
 def _teardown(executor: Any, nodes: Sequence[Node]) -> None:

@@ -53,9 +53,11 @@ from spall_estimator.detection.equaliser import EqualiserSettings
 from spall_estimator.errors import FrameError
 from spall_estimator.estimation.estimator import FLAG_BELOW_BOUND, FLAG_FEW, FLAG_LOW_DETECTION
 from spall_estimator.estimation.estimator import FLAG_NOISE, SpallEstimator
+from spall_estimator.estimation.trend import growth_trend
 from spall_estimator.nodes.common import check_update, declare_bearing_node, decode_message
 from spall_estimator.nodes.common import params_files_of, Placement, ros_arguments, spin_node
 from spall_estimator.parameters import ESTIMATOR_DEFAULTS, ESTIMATOR_PARAMS, OPERATING_PARAMS
+from spall_estimator.transport.history import History, HistoryError, HistoryRow
 from std_msgs.msg import Float64, Float64MultiArray
 
 OK, WARN, ERROR, STALE = (DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR,
@@ -64,6 +66,9 @@ STALE_AFTER_S = 2.0
 #: frames are joined into blocks of this much stream before detection [s]: the core's cost
 #: is mostly per call (2.5% of a core in 1024-sample calls at 51.2 kHz, 1.4% in 4096)
 BLOCK_SECONDS = 0.08
+#: wall time between two fits of the growth trend [s], and the most points it keeps [1]
+TREND_EVERY_S = 5.0
+TREND_POINTS = 200_000
 SPEED_MAX_AGE_S = 1.0
 
 
@@ -114,6 +119,7 @@ class SpallEstimatorNode(Node):
                                  QoSProfile(depth=200, reliability=rel))
         self.create_subscription(JointState, 'joint_states', self._on_joint, 10)
         self.width_pub = self.create_publisher(Float64, 'spall/width', 10)
+        self.growth_pub = self.create_publisher(Float64, 'spall/growth_rate', 10)
         self.tti_pub = self.create_publisher(Float64, 'spall/time_to_impact', 50)
         self.diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
         self.create_timer(1.0, self._publish_diagnostics)
@@ -139,9 +145,73 @@ class SpallEstimatorNode(Node):
         self._speed: tuple[float, float] | None = None  # (stamp s, Hz)
         self._joint_missing = False
         self._log_times: dict[str, float] = {}
+        self._open_history()
         self.get_logger().info(
             f"estimating with {c['method']} for {c['hardware_id']}, speed from "
             f"{c['speed.source']}, load {c['radial_load']:g} N")
+
+    # --------------------------------------------------------------- history
+    def _open_history(self) -> None:
+        """Open history.path and resume the trend from it (a problem is logged, not fatal)."""
+        self.history: History | None = None
+        self._points: deque[tuple[float, float, float]] = deque(maxlen=TREND_POINTS)
+        self.trend = growth_trend([], [], self.cfg['health.error_width'])
+        self._trend_at = -math.inf
+        path = self.cfg['history.path']
+        if not path:
+            return
+        try:
+            self.history = History(path)
+        except HistoryError as err:
+            self.last_problem = str(err)
+            self.get_logger().error(f'{err}: the estimates are not kept')
+            return
+        if self.history.set_aside:
+            self.get_logger().warning(self.history.set_aside)
+        last = self.history.last_stamp()
+        if last is not None:
+            rows = self.history.rows(since=last - self.cfg['trend.seconds'])
+            self._points.extend((r.stamp_s, r.width_m, r.window_s) for r in rows)
+            self._update_trend(force=True)
+            self.get_logger().info(f'history {path}: resumed {len(rows)} estimates up to '
+                                   f'stream time {last:.3f} s')
+
+    def _keep(self, est, t: float) -> None:
+        """Store one estimate update in the history and the trend's points."""
+        window = self.core.passes
+        span = window[-1].t_d - window[0].t_d if len(window) >= 2 else 0.0
+        self._points.append((t, est.width, span))
+        if self.history is not None:
+            self.history.add(HistoryRow(
+                t, est.width, est.ci[0], est.ci[1], est.tti_ad, est.n_passes,
+                ' '.join(est.flags), self.core.shaft_hz, self.cfg['radial_load'], est.method,
+                self.cfg['hardware_id'], est.basis, span))
+
+    def _update_trend(self, force: bool = False) -> None:
+        """Refit the growth every TREND_EVERY_S of wall time; publish the rate."""
+        now = time.monotonic()
+        if not force and now - self._trend_at < TREND_EVERY_S:
+            return
+        self._trend_at = now
+        if self._points:
+            newest = self._points[-1][0]
+            pts = [p for p in self._points if p[0] >= newest - self.cfg['trend.seconds']]
+            spans = [p[2] for p in pts if p[2] > 0]
+            spacing = float(np.median(spans)) if spans else 0.0
+            self.trend = growth_trend([p[0] for p in pts], [p[1] for p in pts],
+                                      self.cfg['health.error_width'], min_spacing=spacing)
+            if math.isfinite(self.trend.rate):
+                self.growth_pub.publish(Float64(data=float(self.trend.rate)))
+
+    def destroy_node(self) -> None:
+        """Write the history's last rows, then destroy the node."""
+        if getattr(self, 'history', None) is not None:
+            try:
+                self.history.close()
+            except HistoryError as err:
+                self.get_logger().error(str(err))
+            self.history = None
+        super().destroy_node()
 
     # ---------------------------------------------------------------- params
     def _on_set(self, params) -> SetParametersResult:
@@ -289,9 +359,16 @@ class SpallEstimatorNode(Node):
             # through, is not published (diagnostics still show it, flagged)
             if math.isfinite(est.width) and not UNTRUSTED.intersection(est.flags):
                 self.width_pub.publish(Float64(data=float(est.width)))
+                self._keep(est, t_end)
 
     # ----------------------------------------------------------- diagnostics
     def _publish_diagnostics(self) -> None:
+        if self.history is not None:
+            try:
+                self.history.commit()
+            except HistoryError as err:
+                self._say('history', str(err), True)
+        self._update_trend()
         now = time.monotonic()
         arr = DiagnosticArray()
         arr.header.stamp = self.get_clock().now().to_msg()
@@ -372,8 +449,18 @@ class SpallEstimatorNode(Node):
             ('Impact-to-noise ratio', f'{e.snr:.3g}' if math.isfinite(e.snr) else ''),
             ('Ball-pass line (dB)', f'{e.line_db:.1f}' if math.isfinite(e.line_db) else ''),
             ('Estimate basis', e.basis),
+            ('Growth rate (mm/h)', _per_hour(self.trend.rate)),
+            ('Growth rate low (mm/h)', _per_hour(self.trend.ci[0])),
+            ('Growth rate high (mm/h)', _per_hour(self.trend.ci[1])),
+            ('Time to error width (h)', '' if self.trend.time_to_error is None
+             else f'{self.trend.time_to_error / 3600.0:.4g}'),
         ])
         return st
+
+
+def _per_hour(rate: float) -> str:
+    """Write a growth rate [m/s] as mm/h, empty when unknown."""
+    return f'{rate * 1e3 * 3600.0:.4g}' if math.isfinite(rate) else ''
 
 
 def main(args=None) -> int:

@@ -46,7 +46,7 @@ from spall_estimator.transport import frames as ff
 from std_msgs.msg import Float64MultiArray
 
 SPEED_RATE_HZ = 20.0
-RUNTIME = ('shaft_speed', 'radial_load', 'spall.width', 'noise.std')
+RUNTIME = ('shaft_speed', 'radial_load', 'spall.width', 'spall.growth_rate', 'noise.std')
 
 
 class BearingSimulatorNode(Node):
@@ -63,6 +63,7 @@ class BearingSimulatorNode(Node):
                                     sample_rate=c['sample_rate'],
                                     sensor=sensor_options(c),
                                     seed=c['seed'])
+        self.sim.set_growth(c['spall.growth_rate'])
         self._pending: dict[str, float] = {}
         self.add_on_set_parameters_callback(self._on_set)
         qos = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE)
@@ -101,6 +102,8 @@ class BearingSimulatorNode(Node):
         if any(k in pend for k in ('shaft_speed', 'radial_load', 'spall.width')):
             self.sim.set_operating_point(pend.get('shaft_speed'), pend.get('radial_load'),
                                          pend.get('spall.width'))
+        if 'spall.growth_rate' in pend:
+            self.sim.set_growth(pend['spall.growth_rate'])
         self.get_logger().info(f'applied {pend} from this frame on')
 
     def _tick(self) -> None:

@@ -205,6 +205,9 @@ class BearingSimulator:
         self._rng = np.random.default_rng(seed)
         self.samples_out = 0
         self._seq = 0
+        #: growth of the spall width [m/s]: the width grows from frame to frame
+        self.growth_rate = 0.0
+        self._growth_from = (0.0, self.width)   # (time [s], width [m]) growth starts from
 
     @property
     def time(self) -> float:
@@ -227,10 +230,34 @@ class BearingSimulator:
             self.radial_load = float(radial_load)
         if width is not None:
             self.width = float(width)
+            self._growth_from = (self.time, self.width)
         if isinstance(self._model, GeneralModel):
             self._model.set_operating_point(self.shaft_hz, self.radial_load)
             if width is not None:
                 self._model.set_width(self.width)
+        else:
+            self._model.configure(self.shaft_hz, self.radial_load, self.width)
+
+    def set_growth(self, rate: float) -> None:
+        """
+        Let the spall grow at a constant rate from now on (a linear growth).
+
+        The width is updated at every frame of :meth:`frames` to ``w + rate (t - t_now)``.
+
+        :param rate: growth rate [m/s], 0 for none.
+        :raises ValueError: for a negative or non-finite rate.
+        """
+        if not (math.isfinite(rate) and rate >= 0.0):
+            raise ValueError(f'growth rate must be 0 or more m/s, got {rate!r}')
+        self.growth_rate = float(rate)
+        self._growth_from = (self.time, self.width)
+
+    def _grow(self) -> None:
+        """Set the width the growth has reached by now."""
+        t, w = self._growth_from
+        self.width = w + self.growth_rate * (self.time - t)
+        if isinstance(self._model, GeneralModel):
+            self._model.set_width(self.width)
         else:
             self._model.configure(self.shaft_hz, self.radial_load, self.width)
 
@@ -296,6 +323,8 @@ class BearingSimulator:
         count = 0
         while n_frames is None or count < n_frames:
             t0 = self.time
+            if self.growth_rate:
+                self._grow()
             data = self.read(frame_size)
             yield Frame(self._seq, t0, self.sample_rate, data, self.tacho_hz)
             self._seq += 1
