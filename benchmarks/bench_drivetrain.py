@@ -38,26 +38,14 @@ import sys
 import time
 
 import numpy as np
+from proc_stats import cpu_seconds, rss_mb
 
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 os.environ.setdefault('ROS_DOMAIN_ID', str(os.getpid() % 100 + 101))
 
 REPO = Path(__file__).resolve().parent.parent
-TICK = os.sysconf('SC_CLK_TCK')
 FS, FRAME = 51200.0, 1024
 WIDTHS = (0.0, 1e-3, 2e-3, 3e-3)
-
-
-def cpu_seconds(pid: int) -> float:
-    fields = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
-    return (int(fields[11]) + int(fields[12])) / TICK
-
-
-def rss_mb(pid: int) -> float:
-    for line in Path(f'/proc/{pid}/status').read_text().splitlines():
-        if line.startswith('VmRSS:'):
-            return int(line.split()[1]) / 1024.0
-    return math.nan
 
 
 def streams(n_frames: int) -> list[np.ndarray]:

@@ -171,3 +171,22 @@ def add_input_arguments(parser: argparse.ArgumentParser) -> None:
                         help='a recording to read instead: WAV, CSV/TXT, NPY/NPZ or MAT '
                         '(see --format, --channel, --sample-rate, --units, --scale)')
     add_recording_arguments(parser)
+
+
+def save_figure(fig, path: str, dpi: int = 100) -> None:
+    """
+    Write a matplotlib figure and close it; an unwritable path is one clear error.
+
+    :param fig: the figure.
+    :param path: the PNG to write.
+    :param dpi: its resolution [dots per inch].
+    :raises SpallEstimatorError: if the file cannot be written.
+    """
+    import matplotlib.pyplot as plt
+    from spall_estimator.errors import SpallEstimatorError
+    try:
+        fig.savefig(path, dpi=dpi)
+    except OSError as err:
+        raise SpallEstimatorError(f'cannot write {path}: {err.strerror}') from err
+    finally:
+        plt.close(fig)

@@ -29,7 +29,7 @@ from pathlib import Path
 import numpy as np
 
 from spall_estimator.cli.common import add_config_argument, add_input_arguments
-from spall_estimator.cli.common import open_stream, operating_point
+from spall_estimator.cli.common import open_stream, operating_point, save_figure
 from spall_estimator.errors import BagError
 from spall_estimator.estimation.estimator import DEFAULT_METHOD, ESTIMATOR_METHODS
 from spall_estimator.estimation.estimator import SpallEstimator
@@ -147,10 +147,6 @@ def run(args: argparse.Namespace) -> int:
                  fontsize=9)
     fig.suptitle(f'{Path(args.bag or args.input).name}: outer-race spall report')
     fig.tight_layout()
-    try:
-        fig.savefig(args.out, dpi=100)
-    except OSError as err:
-        raise BagError(f'cannot write {args.out}: {err.strerror}') from err
-    plt.close(fig)
+    save_figure(fig, args.out)
     print(f'wrote {args.out}: {e.n_passes} passages, width {width_text}')
     return 0

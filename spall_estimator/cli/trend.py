@@ -30,7 +30,7 @@ import csv
 from dataclasses import astuple, fields
 import math
 
-from spall_estimator.cli.common import positive_float
+from spall_estimator.cli.common import positive_float, save_figure
 from spall_estimator.errors import SpallEstimatorError
 from spall_estimator.parameters import ESTIMATOR_DEFAULTS
 
@@ -134,8 +134,4 @@ def _plot(args: argparse.Namespace, rows, trend) -> None:
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8, loc='upper left')
     fig.tight_layout()
-    try:
-        fig.savefig(args.out, dpi=100)
-    except OSError as err:
-        raise SpallEstimatorError(f'cannot write {args.out}: {err.strerror}') from err
-    plt.close(fig)
+    save_figure(fig, args.out)
