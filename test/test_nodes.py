@@ -424,7 +424,7 @@ def test_a_growing_spall_and_a_history_that_survives_sigkill(node, ros_env, tmp_
         stop(sim)
         code, log = stop(est)
     assert code == 0, log
-    assert f'resumed {before}' in log or 'resumed' in log
+    assert f'resumed {before} estimates' in log
     assert_allclose(rates[-1], 5e-5, rtol=0.10)
     values = {kv.key: kv.value for kv in status.values}
     assert_allclose(float(values['Growth rate (mm/h)']), 180.0, rtol=0.10)
