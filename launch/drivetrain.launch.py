@@ -21,8 +21,9 @@ Monitor a drivetrain: one estimator process serving every bearing, optionally si
 ``bearings`` is a comma-separated list of names; each becomes a namespace
 (``/wheel_fl/accel``, ``/wheel_fl/spall/width``, ...). The params file's ``/**``
 section applies to every bearing, a ``/<name>/spall_estimator`` section to one.
-With ``simulate:=true`` a simulator per bearing publishes its ``accel`` and
-``joint_states`` (a ``/<name>/bearing_simulator`` section sets its spall).
+With ``simulate:=true`` a second process simulates every bearing, publishing its
+``accel`` and ``joint_states`` (a ``/<name>/bearing_simulator`` section sets its spall):
+two processes for the whole drivetrain.
 """
 
 import os
@@ -42,12 +43,10 @@ def _nodes(context):
     if not names:
         raise RuntimeError('bearings: give at least one name, e.g. bearings:=wheel_fl,wheel_fr')
     actions = [Node(package='spall_estimator', executable='estimator', name='spall_estimator',
-                    parameters=[params, {'bearings': names}], output='screen')]
-    for name in names:
-        actions.append(Node(package='spall_estimator', executable='simulator',
-                            name='bearing_simulator', namespace=name,
-                            parameters=[params, {'hardware_id': name}], output='screen',
-                            condition=IfCondition(LaunchConfiguration('simulate'))))
+                    parameters=[params, {'bearings': names}], output='screen'),
+               Node(package='spall_estimator', executable='simulator',
+                    name='bearing_simulator', parameters=[params, {'bearings': names}],
+                    output='screen', condition=IfCondition(LaunchConfiguration('simulate')))]
     return actions
 
 

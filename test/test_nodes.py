@@ -432,3 +432,31 @@ def test_a_growing_spall_and_a_history_that_survives_sigkill(node, ros_env, tmp_
         values['Growth rate high (mm/h)'])
     assert float(values['Time to error width (h)']) > 0.0
     assert len(read_history(path)) > before
+
+
+def test_a_drivetrain_in_two_processes(node, ros_env, tmp_path):
+    # one simulator process and one estimator process for two bearings: each bearing's own
+    # spall (a file section per /<name>/bearing_simulator) comes out as its width
+    site = tmp_path / 'site.yaml'
+    site.write_text('/rear/bearing_simulator:\n  ros__parameters:\n    spall.width: 0.003\n'
+                    '    seed: 5\n')
+    widths = {'front': [], 'rear': []}
+    for name, got in widths.items():
+        node.create_subscription(Float64, f'/{name}/spall/width',
+                                 lambda m, got=got: got.append(m.data), 10)
+    diag = diagnostics_listener(node)
+    bearings = ('--params-file', str(site), '-p', 'bearings:=[front, rear]')
+    est = start('estimator', ros_env, *bearings)
+    sim = start('simulator', ros_env, *bearings)
+    try:
+        assert spin_until(node, lambda: all(len(w) >= 5 for w in widths.values()), 20)
+        assert spin_until(node, lambda: 'rear/spall_estimator: Input stream' in diag, 5)
+    finally:
+        sim_code, sim_log = stop(sim)
+        est_code, est_log = stop(est)
+    assert (sim_code, est_code) == (0, 0), sim_log + est_log
+    assert abs(widths['front'][-1] / 2e-3 - 1) < 0.05
+    assert abs(widths['rear'][-1] / 3e-3 - 1) < 0.05
+    stream = {kv.key: kv.value for kv in diag['rear/spall_estimator: Input stream'].values}
+    assert stream['Dropped frames (seq gaps)'] == '0'
+    assert '[front.bearing_simulator]' in sim_log and '[rear.bearing_simulator]' in sim_log

@@ -21,6 +21,12 @@ the general or reduced model. ``shaft_speed``, ``radial_load``, ``spall.width`` 
 ``noise.std`` may change at run time and take effect from the next frame.
 
     ros2 run spall_estimator simulator --ros-args --params-file config/table1.yaml
+    ros2 run spall_estimator simulator --ros-args -p "bearings:=[wheel_fl, wheel_fr]"
+        --params-file config/table1.yaml
+
+The second simulates two bearings in one process, one node each in its own namespace
+(``/wheel_fl/accel``, ...), each with its own parameters (``/<name>/bearing_simulator``
+sections of a parameter file; ``/**`` shared) and ``hardware_id``.
 """
 
 from __future__ import annotations
@@ -36,7 +42,7 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from spall_estimator.config import bearing_from_parameters
 from spall_estimator.nodes.common import check_update, declare_bearing_node, frame_message
-from spall_estimator.nodes.common import params_files_of, ros_arguments
+from spall_estimator.nodes.common import params_files_of, Placement, ros_arguments
 from spall_estimator.nodes.common import spin_node
 from spall_estimator.parameters import OPERATING_PARAMS, SIMULATOR_DEFAULTS, SIMULATOR_PARAMS
 from spall_estimator.simulation.sensor import sensor_options
@@ -50,12 +56,22 @@ RUNTIME = ('shaft_speed', 'radial_load', 'spall.width', 'spall.growth_rate', 'no
 
 
 class BearingSimulatorNode(Node):
-    """Streams simulated outer-ring acceleration and shaft speed."""
+    """
+    Streams simulated outer-ring acceleration and shaft speed.
 
-    def __init__(self) -> None:
-        super().__init__('bearing_simulator')
-        self.cfg = declare_bearing_node(self, SIMULATOR_PARAMS, SIMULATOR_DEFAULTS,
-                                        params_files_of(ros_arguments(sys.argv)))
+    :param place: where the node lives in a process simulating several bearings (its
+        namespace, arguments and parameter files; ``hardware_id`` defaults to the
+        bearing's name); ``None`` for the one node of the process, as started.
+    """
+
+    def __init__(self, place: Placement | None = None) -> None:
+        place = place or Placement(None, 'bearing_simulator',
+                                   params_files=params_files_of(ros_arguments(sys.argv)))
+        super().__init__(place.node_name, **place.node_kwargs())
+        defaults = dict(SIMULATOR_DEFAULTS)
+        if place.bearing is not None:
+            defaults['hardware_id'] = place.bearing
+        self.cfg = declare_bearing_node(self, SIMULATOR_PARAMS, defaults, place.params_files)
         bearing = bearing_from_parameters(self.cfg)
         c = self.cfg
         self.sim = BearingSimulator(bearing, c['spall.width'], c['shaft_speed'],
@@ -137,8 +153,8 @@ class BearingSimulatorNode(Node):
 
 
 def main(args=None) -> int:
-    """Run the simulator node until shutdown."""
-    return spin_node(BearingSimulatorNode, args, name='bearing_simulator')
+    """Run the simulator node (or one per name of ``bearings``) until shutdown."""
+    return spin_node(BearingSimulatorNode, args, name='bearing_simulator', bearings=True)
 
 
 if __name__ == '__main__':
