@@ -283,17 +283,11 @@ def spin_node(factory: Callable[..., Node], args: Sequence[str] | None = None,
     # destroy_node() waited for ever (6 of 12 Ctrl-C's with both cores busy), and a
     # Python handler calling rclpy can deadlock on the context's lock if the signal
     # lands inside rclpy.ok()
+    # (raising from the handler while the nodes are built ended starts sooner, but hung
+    # one stop in 300 under load, as above: the flag is checked between nodes instead)
     stop: list[int] = []
-    building = [True]
-
-    def on_signal(signum: int, _frame: Any) -> None:
-        stop.append(signum)
-        if building[0]:
-            # nothing spins yet: abandon the start at once (a node's warm-up takes seconds)
-            raise _Stopped()
-
     for sig in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(sig, on_signal)
+        signal.signal(sig, lambda signum, _frame: stop.append(signum))
     nodes: list[Node] = []
     who = name
     executor = None
@@ -312,16 +306,14 @@ def spin_node(factory: Callable[..., Node], args: Sequence[str] | None = None,
             executor = make_executor('single_threaded')
             nodes.append(factory())
             executor.add_node(nodes[-1])
-        building[0] = False
         who = name
         while rclpy.ok() and not stop:
             executor.spin_once(timeout_sec=0.1)
             if until is not None and until(nodes[0]):
                 break
-    except (KeyboardInterrupt, ExternalShutdownException, _Stopped):
-        building[0] = False
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
     except Exception as err:  # noqa: B902 - sorted below: a stop, a refusal, or a bug
-        building[0] = False
         if stop or not rclpy.ok():
             # raised while stopping (the signal came while the node was being built, or
             # rclpy's executor met the context already shut down): a clean stop
@@ -335,10 +327,6 @@ def spin_node(factory: Callable[..., Node], args: Sequence[str] | None = None,
         return 2
     _teardown(executor, nodes)
     return 0
-
-
-class _Stopped(BaseException):
-    """A stop signal arrived while the nodes were being built (no ``except Exception`` eats it)."""
 
 
 def _teardown(executor: Any, nodes: Sequence[Node]) -> None:
