@@ -36,7 +36,13 @@ for _name in ('OPENBLAS_NUM_THREADS', 'OMP_NUM_THREADS', 'MKL_NUM_THREADS'):
     os.environ.setdefault(_name, '1')
 
 
+#: signals that arrived while the executable was starting (kept even if some library's
+#: bare ``except`` swallows the SystemExit below; spin_node honours them)
+STOP_REQUESTED: list = []
+
+
 def _stop_while_starting(signum, frame):
+    STOP_REQUESTED.append(signum)
     raise SystemExit(0)
 
 

@@ -285,9 +285,12 @@ def spin_node(factory: Callable[..., Node], args: Sequence[str] | None = None,
     # lands inside rclpy.ok()
     # (raising from the handler while the nodes are built ended starts sooner, but hung
     # one stop in 300 under load, as above: the flag is checked between nodes instead)
-    stop: list[int] = []
+    from spall_estimator.nodes import STOP_REQUESTED
+    stop: list[int] = list(STOP_REQUESTED)
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, lambda signum, _frame: stop.append(signum))
+    if stop:
+        return 0   # asked to stop while importing
     nodes: list[Node] = []
     who = name
     executor = None
