@@ -161,6 +161,28 @@ class Placement:
     cli_args: list[str] | None = None
     params_files: tuple[str, ...] = ()
 
+    @classmethod
+    def as_started(cls, node_name: str) -> Placement:
+        """
+        Place the one node of a process started without ``bearings``.
+
+        :param node_name: the node's name.
+        :returns: the placement, with the command line's parameter files.
+        """
+        return cls(None, node_name, params_files=params_files_of(ros_arguments(sys.argv)))
+
+    def defaults(self, base: dict[str, Any]) -> dict[str, Any]:
+        """
+        Give a node's parameter defaults, ``hardware_id`` the bearing's name under ``bearings``.
+
+        :param base: the node's own defaults.
+        :returns: a copy, adjusted.
+        """
+        out = dict(base)
+        if self.bearing is not None:
+            out['hardware_id'] = self.bearing
+        return out
+
     def node_kwargs(self) -> dict[str, Any]:
         """Give the keyword arguments of ``Node.__init__`` that place the node."""
         if self.bearing is None:

@@ -37,7 +37,6 @@ from __future__ import annotations
 
 from collections import deque
 import math
-import sys
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -55,7 +54,7 @@ from spall_estimator.estimation.estimator import FLAG_BELOW_BOUND, FLAG_FEW, FLA
 from spall_estimator.estimation.estimator import FLAG_NOISE, SpallEstimator
 from spall_estimator.estimation.trend import growth_trend
 from spall_estimator.nodes.common import check_update, declare_bearing_node, decode_message
-from spall_estimator.nodes.common import params_files_of, Placement, ros_arguments, spin_node
+from spall_estimator.nodes.common import Placement, spin_node
 from spall_estimator.parameters import ESTIMATOR_DEFAULTS, ESTIMATOR_PARAMS, OPERATING_PARAMS
 from spall_estimator.transport.history import History, HistoryError, HistoryRow
 from std_msgs.msg import Float64, Float64MultiArray
@@ -88,13 +87,10 @@ class SpallEstimatorNode(Node):
     """
 
     def __init__(self, place: Placement | None = None) -> None:
-        place = place or Placement(None, 'spall_estimator',
-                                   params_files=params_files_of(ros_arguments(sys.argv)))
+        place = place or Placement.as_started('spall_estimator')
         super().__init__(place.node_name, **place.node_kwargs())
-        defaults = dict(ESTIMATOR_DEFAULTS)
-        if place.bearing is not None:
-            defaults['hardware_id'] = place.bearing
-        self.cfg = declare_bearing_node(self, ESTIMATOR_PARAMS, defaults, place.params_files)
+        self.cfg = declare_bearing_node(self, ESTIMATOR_PARAMS, place.defaults(ESTIMATOR_DEFAULTS),
+                                        place.params_files)
         #: status names "<node>: <task>", the node with its namespace, so that an
         #: aggregator can tell the bearings of a drivetrain apart
         self.diag_prefix = self.get_fully_qualified_name().lstrip('/')

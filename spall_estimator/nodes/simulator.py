@@ -33,7 +33,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import sys
 import time
 
 from rcl_interfaces.msg import SetParametersResult
@@ -42,7 +41,7 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from spall_estimator.config import bearing_from_parameters
 from spall_estimator.nodes.common import check_update, declare_bearing_node, frame_message
-from spall_estimator.nodes.common import params_files_of, Placement, ros_arguments
+from spall_estimator.nodes.common import Placement
 from spall_estimator.nodes.common import spin_node
 from spall_estimator.parameters import OPERATING_PARAMS, SIMULATOR_DEFAULTS, SIMULATOR_PARAMS
 from spall_estimator.simulation.sensor import sensor_options
@@ -65,13 +64,10 @@ class BearingSimulatorNode(Node):
     """
 
     def __init__(self, place: Placement | None = None) -> None:
-        place = place or Placement(None, 'bearing_simulator',
-                                   params_files=params_files_of(ros_arguments(sys.argv)))
+        place = place or Placement.as_started('bearing_simulator')
         super().__init__(place.node_name, **place.node_kwargs())
-        defaults = dict(SIMULATOR_DEFAULTS)
-        if place.bearing is not None:
-            defaults['hardware_id'] = place.bearing
-        self.cfg = declare_bearing_node(self, SIMULATOR_PARAMS, defaults, place.params_files)
+        self.cfg = declare_bearing_node(self, SIMULATOR_PARAMS, place.defaults(SIMULATOR_DEFAULTS),
+                                        place.params_files)
         bearing = bearing_from_parameters(self.cfg)
         c = self.cfg
         self.sim = BearingSimulator(bearing, c['spall.width'], c['shaft_speed'],
