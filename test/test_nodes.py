@@ -304,8 +304,13 @@ def test_one_process_serves_several_bearings(node, ros_env, tmp_path):
         _publish_stream(node, 'wheel_fr', 3e-3)
         names = [f'{b}/spall_estimator: {t}' for b in widths
                  for t in ('Input stream', 'Spall estimate')]
-        assert spin_until(node, lambda: all(widths.values()) and all(n in diag for n in names),
-                          15)
+        def sized(name):
+            st = diag.get(f'{name}/spall_estimator: Spall estimate')
+            return st is not None and any(kv.key == 'Spall width (mm)' and kv.value
+                                          for kv in st.values)
+        # the statuses come once a second: wait for the ones that carry a width
+        assert spin_until(node, lambda: all(widths.values()) and all(n in diag for n in names)
+                          and all(sized(b) for b in widths), 15)
         errors = get_params(node, 'wheel_fr/spall_estimator', 'health.error_width')
         assert errors == [0.0025]
     finally:
