@@ -304,6 +304,7 @@ def test_one_process_serves_several_bearings(node, ros_env, tmp_path):
         _publish_stream(node, 'wheel_fr', 3e-3)
         names = [f'{b}/spall_estimator: {t}' for b in widths
                  for t in ('Input stream', 'Spall estimate')]
+
         def sized(name):
             st = diag.get(f'{name}/spall_estimator: Spall estimate')
             return st is not None and any(kv.key == 'Spall width (mm)' and kv.value
