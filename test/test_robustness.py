@@ -206,7 +206,7 @@ def test_bad_speed_is_reported_and_recovered(feed, hz, joint, flag):
 def test_stamps_backwards_and_no_speed_at_all(feed):
     feed.good(40)
     settle(feed)
-    n = len(feed.widths)
+    assert feed.widths
     # stamps jump back by a second while seq goes on: the stream restarts, nothing breaks
     back = next(feed.frames)
     t_ns = BASE_NS + int(round((back.t0 - 1.0) * 1e9))
@@ -214,14 +214,22 @@ def test_stamps_backwards_and_no_speed_at_all(feed):
                                      back.sample_rate, feed.seq))
     feed.seq += 1
     feed.spin(0.2)
+    # (the restart processes the good frames still pending: they may add a width)
     # frames without any joint state: no speed, nothing estimated, flagged
-    for _ in range(30):
-        frame = next(feed.frames)
-        t_ns = BASE_NS + int(round(frame.t0 * 1e9)) + 5 * 10 ** 9
-        feed.accel.publish(frame_message(frame.samples, *divmod(t_ns, 1_000_000_000),
-                                         frame.sample_rate, feed.seq))
-        feed.seq += 1
-        feed.spin()
+
+    def no_speed(count):
+        for _ in range(count):
+            frame = next(feed.frames)
+            t_ns = BASE_NS + int(round(frame.t0 * 1e9)) + 5 * 10 ** 9
+            feed.accel.publish(frame_message(frame.samples, *divmod(t_ns, 1_000_000_000),
+                                             frame.sample_rate, feed.seq))
+            feed.seq += 1
+            feed.spin()
+
+    no_speed(1)  # its arrival processes the stamped-back frame (it had a speed)
+    settle(feed)
+    n = len(feed.widths)
+    no_speed(30)
     settle(feed)
     assert 'speed_missing' in feed.values('spall_estimator: Spall estimate')['Flags']
     assert len(feed.widths) == n

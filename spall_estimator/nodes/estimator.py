@@ -69,6 +69,8 @@ BLOCK_SECONDS = 0.08
 TREND_EVERY_S = 5.0
 TREND_POINTS = 200_000
 SPEED_MAX_AGE_S = 1.0
+#: a block still pending after this long without frames is processed anyway [s]
+IDLE_FLUSH_S = 0.5
 
 
 #: flags under which spall/width is not published: the width rests on too few passages, or
@@ -364,8 +366,11 @@ class SpallEstimatorNode(Node):
                 self.history.commit()
             except HistoryError as err:
                 self._say('history', str(err), True)
-        self._update_trend()
         now = time.monotonic()
+        if self._pending and self._last_arrival is not None and \
+                now - self._last_arrival > IDLE_FLUSH_S:
+            self._flush()  # the stream paused or ended: its last block is not held back
+        self._update_trend()
         arr = DiagnosticArray()
         arr.header.stamp = self.get_clock().now().to_msg()
         arr.status = [self._stream_status(now), self._estimate_status()]
