@@ -89,6 +89,48 @@ def test_paper_step_and_halving_converge(table1_2mm):
         assert_allclose(run['peak_a'], base['peak_a'], rtol=0.005)
 
 
+@pytest.mark.parametrize('width, mass, shaft_hz', [(2e-3, 14.37, 20.0), (3e-3, 110.0, 10.0),
+                                                   (1e-3, 40.0, 40.0)])
+def test_multirate_stepping_keeps_the_events(width, mass, shaft_hz):
+    """
+    Multi-rate cells (issue 17) against every ball on the fine step.
+
+    Over several passages, each impact (C) starts at the same time within 0.1% of its
+    flight (B to C), its peak force (D) is the same within 1%, and the output's rms
+    within 0.5%; the heavy ring at 10 rps is the case where leaving the neighbours
+    of the ball at the spall on the coarse step changed the first impact by 30%.
+    """
+    bearing = Bearing(inner_mass=mass)
+    runs = []
+    for multirate in (True, False):
+        model = GeneralModel(bearing, shaft_hz, mass * bearing.gravity, width,
+                             multirate=multirate)
+        x = model.run(int(0.12 * 204800))
+        runs.append((x, model.drain_events(), model.fine_fraction))
+    (x_m, ev_m, fine_m), (x_f, ev_f, fine_f) = runs
+    assert fine_m < fine_f  # the free flights were stepped coarsely
+
+    def timeline(events):
+        out, b_time = [], {}
+        for e in events:
+            if e.kind == 'disconnect':
+                b_time[e.ball] = e.time
+            elif e.kind == 'impact' and e.ball in b_time:
+                out.append((e.ball, b_time.pop(e.ball), e.time))
+        peaks = [e.value for e in events if e.kind == 'peak']
+        return out, peaks
+
+    flights_m, peaks_m = timeline(ev_m)
+    flights_f, peaks_f = timeline(ev_f)
+    assert len(flights_m) == len(flights_f) >= 3
+    for (ball_m, b_m, c_m), (ball_f, b_f, c_f) in zip(flights_m, flights_f):
+        assert ball_m == ball_f
+        assert abs(c_m - c_f) < 1e-3 * (c_f - b_f)
+    assert len(peaks_m) == len(peaks_f)
+    assert_allclose(peaks_m, peaks_f, rtol=0.01)
+    assert_allclose(np.std(x_m), np.std(x_f), rtol=0.005)
+
+
 @pytest.fixture(scope='module')
 def fig13():
     return {w: first_passage(width=w) for w in (1e-3, 2e-3, 3e-3, 4e-3)}

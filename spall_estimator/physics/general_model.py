@@ -32,10 +32,24 @@ the rolling direction; a ball's outward unit vector is ``(sin θ, -cos θ)``.
 
 Time stepping is velocity Verlet, one force evaluation a step, on a grid of
 *cells* of ``cell_dt`` seconds: one step a cell while no ball is near the
-spall and no impact is under way, ``n_sub`` steps a cell otherwise. The
-kernel returns the outer ring's vertical acceleration averaged over each cell
-(the exact velocity change divided by the cell length), the first stage of
-the anti-aliasing chain. It is compiled with numba (cached on disk).
+spall and no impact is under way. A cell with a ball near the spall is
+multi-rate (impulse r-RESPA): that ball, its two neighbours (they share the
+load it sheds) and the rings take ``n_sub`` steps, while the other balls'
+forces, evaluated at the cell's ends, kick the rings by half a cell at each
+end; a ball in free flight over the spall that cannot touch anything within
+the next cells does not call for fine steps. ``multirate=False`` steps every
+ball finely instead (the reference the multi-rate scheme is tested against:
+A-D within 0.1%, impact peaks within 1%). The kernel returns the outer ring's
+vertical acceleration averaged over each cell (the exact velocity change
+divided by the cell length), the first stage of the anti-aliasing chain.
+
+It is compiled with numba (cached on disk). The kernel and its helpers are
+compiled without numba's reference counting (``_nrt=False``: they allocate
+nothing; the caller hands in scratch arrays): the counting of a dozen array
+arguments per call took more time than the force evaluation itself. They
+are compiled with the fast-math flags that keep IEEE NaN and infinity
+semantics (contract, reciprocal, reassociation, approximate functions,
+no signed zeros).
 """
 
 from __future__ import annotations
@@ -50,11 +64,15 @@ from scipy.optimize import root
 
 from spall_estimator.physics.bearing import Bearing
 
+#: numba options of the kernel and its helpers (see the module docstring)
+KERNEL = {'cache': True, '_nrt': False, 'error_model': 'numpy',
+          'fastmath': {'contract', 'arcp', 'afn', 'reassoc', 'nsz'}}
+
 # --- indices into the parameter vector handed to the kernel ----------------------------
 P_N_BALLS, P_RB, P_RIR, P_ROR, P_MB, P_MI, P_MO, P_KO, P_CO, P_G, P_KI, P_KOC, P_N = range(13)
 P_C, P_LOAD, P_W0, P_ALPHA, P_RE, P_DEPTH, P_VPL, P_E, P_PRE, P_POST = range(13, 23)
-P_SPALL, P_WEIGHT = 23, 24
-N_PARAMS = 25
+P_SPALL, P_WEIGHT, P_SIN_A, P_COS_A = 23, 24, 25, 26
+N_PARAMS = 27
 
 # --- event kinds logged by the kernel ------------------------------------------------
 EV_ENTRY = 0        # ball centre passes the leading edge's azimuth
@@ -65,18 +83,21 @@ EV_FLOOR = 4        # floor contact starts (value: impact speed, m/s)
 EV_MODEL = 5        # impact model chosen at an impact start (value: 1 elastic, 2 plastic)
 EVENT_NAMES = ('entry', 'disconnect', 'impact', 'peak', 'floor', 'model')
 
+#: a ball flying over the spall is stepped coarsely only while every gap stays wider [m]
+FLIGHT_MARGIN = 5e-8
+
 # contact slots of the hybrid model, per ball
 C_LEAD, C_TRAIL, C_FLOOR = 0, 1, 2
 
 
-@numba.njit(cache=True, inline='always')
+@numba.njit(inline='always', **KERNEL)
 def _hertz(k, d, n):
     if n == 1.5:
         return k * d * math.sqrt(d)
     return k * d ** n
 
 
-@numba.njit(cache=True)
+@numba.njit(**KERNEL)
 def _hybrid_force(d, dd, b, c, st, par, dt):
     """
     Hybrid contact force of one spall contact; updates its state row.
@@ -150,15 +171,18 @@ def _hybrid_force(d, dd, b, c, st, par, dt):
     return f, started
 
 
-@numba.njit(cache=True)
-def _forces(q, v, r, rd, sn, cs, w, par, st, acc, rdd, fb, dt, log_state):
+@numba.njit(**KERNEL)
+def _forces(q, v, r, rd, sn, cs, w, par, st, acc, rdd, fb, dt, log_state, sel, fring):
     """
-    Accelerations of rings and balls; returns the number of loaded contacts.
+    Accelerations of rings and of the selected balls; returns 0.
 
     q, v: rings' positions and velocities [xi, yi, xo, yo]; r, rd: ball radii and
-    radial speeds; sn, cs: sine and cosine of the ball azimuths; w: cage speed.
-    Writes acc (rings), rdd (balls)
-    and fb[b, :] = inner force, outer/leading force, trailing force, floor force.
+    radial speeds; sn, cs: sine and cosine of the ball azimuths; w: cage speed; sel:
+    the balls to evaluate (booleans). Writes, for the selected balls only, rdd (radial
+    accelerations), fb[b, :] = inner force, outer/leading force, trailing force, floor
+    force [N], and fring[b, :] = the ball's force on the rings (inner x, y, outer x, y)
+    [N]; acc (rings) gets the pedestal, load and gravity terms plus the selected
+    balls' forces.
     """
     nb = int(par[P_N_BALLS])
     rb = par[P_RB]
@@ -171,13 +195,13 @@ def _forces(q, v, r, rd, sn, cs, w, par, st, acc, rdd, fb, dt, log_state):
     cdamp = par[P_C]
     g = par[P_G]
     spall = par[P_SPALL] > 0.0
-    alpha = par[P_ALPHA]
     re = par[P_RE]
     rfl = ror + par[P_DEPTH]
-    sa = math.sin(alpha)
-    ca = math.cos(alpha)
+    sa = par[P_SIN_A]
+    ca = par[P_COS_A]
     tan_a = sa / ca
     redge = ror + re
+    touch_in2 = (rir + rb) * (rir + rb)
     fix = 0.0
     fiy = 0.0
     fox = 0.0
@@ -187,6 +211,12 @@ def _forces(q, v, r, rd, sn, cs, w, par, st, acc, rdd, fb, dt, log_state):
     xo = q[2]
     yo = q[3]
     for b in range(nb):
+        if not sel[b]:
+            continue
+        fix0 = fix
+        fiy0 = fiy
+        fox0 = fox
+        foy0 = foy
         s = sn[b]
         c = cs[b]
         px = r[b] * s
@@ -199,12 +229,15 @@ def _forces(q, v, r, rd, sn, cs, w, par, st, acc, rdd, fb, dt, log_state):
         # ---- inner raceway
         dx = px - xi
         dy = py - yi
-        dist = math.sqrt(dx * dx + dy * dy)
-        nx = dx / dist
-        ny = dy / dist
-        defl = rir + rb - dist
+        d2 = dx * dx + dy * dy
         fin = 0.0
-        if defl > 0.0:
+        if d2 < touch_in2:
+            # in contact: only then the distance and the normal (no square root otherwise)
+            dist = math.sqrt(d2)
+            inv = 1.0 / dist
+            nx = dx * inv
+            ny = dy * inv
+            defl = rir + rb - dist
             rate = -((vx - v[0]) * nx + (vy - v[1]) * ny)
             fin = _hertz(ki, defl, n) + cdamp * rate
             if fin < 0.0:
@@ -217,8 +250,9 @@ def _forces(q, v, r, rd, sn, cs, w, par, st, acc, rdd, fb, dt, log_state):
         dx = px - xo
         dy = py - yo
         dist = math.sqrt(dx * dx + dy * dy)
-        nx = dx / dist
-        ny = dy / dist
+        inv = 1.0 / dist
+        nx = dx * inv
+        ny = dy * inv
         fout = 0.0
         ftr = 0.0
         ffl = 0.0
@@ -289,6 +323,10 @@ def _forces(q, v, r, rd, sn, cs, w, par, st, acc, rdd, fb, dt, log_state):
         fb[b, 1] = fout
         fb[b, 2] = ftr
         fb[b, 3] = ffl
+        fring[b, 0] = fix - fix0
+        fring[b, 1] = fiy - fiy0
+        fring[b, 2] = fox - fox0
+        fring[b, 3] = foy - foy0
         # radial equation in the cage frame: m (r'' - r w^2) = F . e_r + m g cos(theta)
         rdd[b] = (frx * s - fry * c) / mb + r[b] * w * w + g * c
     acc[0] = fix / par[P_MI]
@@ -298,20 +336,135 @@ def _forces(q, v, r, rd, sn, cs, w, par, st, acc, rdd, fb, dt, log_state):
     return 0
 
 
-@numba.njit(cache=True)
-def _near_spall(sn, cs, th, nb, lo, hi, cos_wide):
-    for b in range(nb):
-        if cs[b] > cos_wide:
-            a = math.atan2(sn[b], cs[b])
-            if lo < a < hi:
-                return True
+@numba.njit(**KERNEL)
+def _near_spall(s, c, lo, hi, cos_wide):
+    """Whether a ball at azimuth sine ``s`` and cosine ``c`` is within ``(lo, hi)`` [rad]."""
+    if c > cos_wide:
+        a = math.atan2(s, c)
+        return lo < a < hi
     return False
 
 
-@numba.njit(cache=True)
+@numba.njit(**KERNEL)
+def _log_events(b, t, tan_a, sn, cs, st, fb, old_in, prev_over, ev_kind, ev_ball, ev_time,
+                ev_value, ev_count):
+    """Append ball ``b``'s events of the step that ended at ``t`` [s] to the event log."""
+    cap = ev_kind.shape[0]
+    over = cs[b] > 0.0 and abs(sn[b]) < tan_a * cs[b]
+    k = ev_count[0]
+    if over and not prev_over[b] and sn[b] < 0.0 and k < cap:
+        ev_kind[k] = EV_ENTRY
+        ev_ball[k] = b
+        ev_time[k] = t
+        ev_value[k] = 0.0
+        ev_count[0] += 1
+    prev_over[b] = over
+    if over and old_in[b] > 0.0 and fb[b, 0] + fb[b, 1] == 0.0:
+        k = ev_count[0]
+        if k < cap and st[b, C_TRAIL, 5] == 0.0:
+            ev_kind[k] = EV_DISCONNECT
+            ev_ball[k] = b
+            ev_time[k] = t
+            ev_value[k] = 0.0
+            ev_count[0] += 1
+    for cc in (C_TRAIL, C_FLOOR):
+        if st[b, cc, 8] == -1.0:
+            k = ev_count[0]
+            if k + 1 < cap:
+                ev_kind[k] = EV_IMPACT if cc == C_TRAIL else EV_FLOOR
+                ev_ball[k] = b
+                ev_time[k] = t
+                ev_value[k] = st[b, cc, 1]
+                ev_kind[k + 1] = EV_MODEL
+                ev_ball[k + 1] = b
+                ev_time[k + 1] = t
+                ev_value[k + 1] = st[b, cc, 0]
+                ev_count[0] += 2
+            st[b, cc, 8] = 0.0
+            if cc == C_TRAIL:
+                st[b, cc, 8] = 1e-300  # tracking the peak from here
+    if st[b, C_TRAIL, 8] > 0.0:
+        f = fb[b, 2]
+        if f > st[b, C_TRAIL, 8]:
+            st[b, C_TRAIL, 8] = f
+        elif f < 0.5 * st[b, C_TRAIL, 8] or st[b, C_TRAIL, 5] == 0.0:
+            k = ev_count[0]
+            if k < cap:
+                ev_kind[k] = EV_PEAK
+                ev_ball[k] = b
+                ev_time[k] = t
+                ev_value[k] = st[b, C_TRAIL, 8]
+                ev_count[0] += 1
+            st[b, C_TRAIL, 8] = 0.0
+
+
+@numba.njit(**KERNEL)
+def _in_free_flight(b, q, v, r, rd, sn, cs, w, par, st, fb, cell_dt):
+    """
+    Whether ball ``b`` flies over the spall and cannot touch anything for two cells.
+
+    True when it has no contact now (all its forces zero, no spall contact open) and
+    every gap (inner race, both edges, floor), closing at its present rate for four
+    cells, stays above ``FLIGHT_MARGIN`` [m].
+    """
+    if fb[b, 0] != 0.0 or fb[b, 1] != 0.0 or fb[b, 2] != 0.0 or fb[b, 3] != 0.0:
+        return False
+    if st[b, 0, 5] != 0.0 or st[b, 1, 5] != 0.0 or st[b, 2, 5] != 0.0:
+        return False
+    s = sn[b]
+    c = cs[b]
+    rb = par[P_RB]
+    re = par[P_RE]
+    px = r[b] * s
+    py = -r[b] * c
+    vx = rd[b] * s + r[b] * w * c
+    vy = -rd[b] * c + r[b] * w * s
+    horizon = 4.0 * cell_dt
+    # inner race: the gap opens with the ball's speed away from the ring
+    dx = px - q[0]
+    dy = py - q[1]
+    dist = math.sqrt(dx * dx + dy * dy)
+    rate = ((vx - v[0]) * dx + (vy - v[1]) * dy) / dist
+    if dist - (par[P_RIR] + rb) + min(rate, 0.0) * horizon < FLIGHT_MARGIN:
+        return False
+    dx = px - q[2]
+    dy = py - q[3]
+    if -dy <= 0.0 or abs(dx) >= par[P_SIN_A] / par[P_COS_A] * (-dy):
+        return False  # not over the spall
+    dist = math.sqrt(dx * dx + dy * dy)
+    rate = -((vx - v[2]) * dx + (vy - v[3]) * dy) / dist
+    if par[P_ROR] + par[P_DEPTH] - (dist + rb) + min(rate, 0.0) * horizon < FLIGHT_MARGIN:
+        return False
+    redge = par[P_ROR] + re
+    for sgn in (-1.0, 1.0):
+        ux = px - (q[2] + sgn * redge * par[P_SIN_A])
+        uy = py - (q[3] - redge * par[P_COS_A])
+        de = math.sqrt(ux * ux + uy * uy)
+        rate = ((vx - v[2]) * ux + (vy - v[3]) * uy) / de
+        if de - (rb + re) + min(rate, 0.0) * horizon < FLIGHT_MARGIN:
+            return False
+    return True
+
+
+@numba.njit(**KERNEL)
+def _slow_part(fring, fast, par, out):
+    """Ring accelerations due to the balls not in ``fast`` alone [m/s^2], into ``out``."""
+    for i in range(4):
+        out[i] = 0.0
+    for b in range(fring.shape[0]):
+        if not fast[b]:
+            for i in range(4):
+                out[i] += fring[b, i]
+    out[0] /= par[P_MI]
+    out[1] /= par[P_MI]
+    out[2] /= par[P_MO]
+    out[3] /= par[P_MO]
+
+
+@numba.njit(**KERNEL)
 def run_cells(n_cells, cell_dt, n_sub, n_coarse, t0, q, v, a, r, rd, rdd, th, sn, cs, w, par,
-              st, fb, out, ev_kind, ev_ball, ev_time, ev_value, ev_count, fine_count,
-              cell0):
+              st, fb, fring, out, ev_kind, ev_ball, ev_time, ev_value, ev_count, fine_count,
+              cell0, work, flags, index, multirate):
     """
     Advance the model by ``n_cells`` cells; write each cell's mean vertical ring acceleration.
 
@@ -319,7 +472,16 @@ def run_cells(n_cells, cell_dt, n_sub, n_coarse, t0, q, v, a, r, rd, rdd, th, sn
     ev_count[0] on (the arrays must be large enough; the caller drains them).
     sn, cs carry the sines and cosines of the azimuths between calls, re-anchored on
     the azimuths every 512 cells counted from cell0, so results do not depend on how
-    a run is cut into calls.
+    a run is cut into calls. ``fring`` holds each ball's force on the rings at the
+    last evaluation (kept between calls). ``work`` (7 x max(4, n_balls) floats),
+    ``flags`` (3 x n_balls booleans) and ``index`` (n_balls integers) are scratch space.
+
+    A cell without a ball near the spall (or in an impact) is ``n_coarse`` velocity
+    Verlet steps of the whole system. A cell with one is multi-rate (impulse r-RESPA):
+    the balls near the spall and the rings take ``n_sub`` steps of velocity Verlet
+    under the fast forces (those balls' contacts, the pedestal, load and gravity),
+    while the other balls' contact forces, evaluated at the cell's ends, kick the
+    rings and those balls by half a cell at each end.
     """
     nb = int(par[P_N_BALLS])
     alpha = par[P_ALPHA]
@@ -327,109 +489,152 @@ def run_cells(n_cells, cell_dt, n_sub, n_coarse, t0, q, v, a, r, rd, rdd, th, sn
     hi = alpha + par[P_POST]
     spall = par[P_SPALL] > 0.0
     t = t0
-    cap = ev_kind.shape[0]
-    prev_over = np.zeros(nb, dtype=np.bool_)
-    vp = np.empty(4)
-    rdp = np.empty(nb)
-    a_new = np.empty(4)
-    rdd_new = np.empty(nb)
-    old_in = np.empty(nb)
+    # scratch space comes from the caller: no allocation, no reference counting here
+    prev_over = flags[0]
+    every = flags[1]
+    fast = flags[2]
+    vp = work[0, :4]
+    a_new = work[1, :4]
+    a_slow = work[2, :4]
+    a_fast = work[3, :4]
+    rdp = work[4]
+    rdd_new = work[5]
+    old_in = work[6]
+    idx = index
+    for b in range(nb):
+        every[b] = True
+        fast[b] = False
     for b in range(nb):
         aa = (th[b] + math.pi) % (2.0 * math.pi) - math.pi
         prev_over[b] = spall and (-alpha < aa < alpha)
     cos_wide = math.cos(min(max(-lo, hi), math.pi))
     tan_a = math.tan(alpha)
+    half = 0.5 * cell_dt
+    # the balls next to the one at the spall share the load it sheds: they step with it
+    cos_neighbours = math.cos(1.1 * 2.0 * math.pi / nb)
+    # the cage turns the balls by w dt a step: rotate sine and cosine, no trigonometry
+    cell_c = math.cos(w * cell_dt)
+    cell_s = math.sin(w * cell_dt)
+    coarse_c = math.cos(w * cell_dt / n_coarse)
+    coarse_s = math.sin(w * cell_dt / n_coarse)
+    fine_c = math.cos(w * cell_dt / n_sub)
+    fine_s = math.sin(w * cell_dt / n_sub)
     for cell in range(n_cells):
         fine = False
         if spall:
-            fine = _near_spall(sn, cs, th, nb, lo, hi, cos_wide)
-            if not fine:
+            for b in range(nb):
+                fast[b] = (_near_spall(sn[b], cs[b], lo, hi, cos_wide) and
+                           not (multirate and
+                                _in_free_flight(b, q, v, r, rd, sn, cs, w, par, st, fb,
+                                                cell_dt))) or \
+                    st[b, 0, 0] != 0.0 or st[b, 1, 0] != 0.0 or st[b, 2, 0] != 0.0
+                if fast[b]:
+                    fine = True
+            if fine:
                 for b in range(nb):
-                    for cc in range(3):
-                        if st[b, cc, 0] != 0.0:
-                            fine = True
-        steps = n_sub if fine else n_coarse
-        if fine:
-            fine_count[0] += 1
-        dt = cell_dt / steps
+                    if cs[b] > cos_neighbours or not multirate:
+                        fast[b] = True
         v_start = v[3]
-        # the cage turns the balls by w dt a step: rotate sine and cosine, no trigonometry
-        rot_c = math.cos(w * dt)
-        rot_s = math.sin(w * dt)
-        for _ in range(steps):
+        if not fine:
+            dt = cell_dt / n_coarse
+            rot_c = coarse_c
+            rot_s = coarse_s
             h2 = 0.5 * dt * dt
+            for _ in range(n_coarse):
+                for i in range(4):
+                    q[i] += v[i] * dt + a[i] * h2
+                for b in range(nb):
+                    r[b] += rd[b] * dt + rdd[b] * h2
+                    th[b] += w * dt
+                    s_new = sn[b] * rot_c + cs[b] * rot_s
+                    cs[b] = cs[b] * rot_c - sn[b] * rot_s
+                    sn[b] = s_new
+                for i in range(4):
+                    vp[i] = v[i] + a[i] * dt
+                for b in range(nb):
+                    rdp[b] = rd[b] + rdd[b] * dt
+                _forces(q, vp, r, rdp, sn, cs, w, par, st, a_new, rdd_new, fb, dt, True,
+                        every, fring)
+                for i in range(4):
+                    v[i] += 0.5 * (a[i] + a_new[i]) * dt
+                    a[i] = a_new[i]
+                for b in range(nb):
+                    rd[b] += 0.5 * (rdd[b] + rdd_new[b]) * dt
+                    rdd[b] = rdd_new[b]
+                t += dt
+        else:
+            fine_count[0] += 1
+            dt = cell_dt / n_sub
+            rot_c = fine_c
+            rot_s = fine_s
+            h2 = 0.5 * dt * dt
+            # split the accelerations of the last evaluation into slow and fast parts
+            _slow_part(fring, fast, par, a_slow)
             for i in range(4):
-                q[i] += v[i] * dt + a[i] * h2
+                a_fast[i] = a[i] - a_slow[i]
+                v[i] += half * a_slow[i]                 # opening kick of the slow forces
             for b in range(nb):
-                r[b] += rd[b] * dt + rdd[b] * h2
-                th[b] += w * dt
-                s_new = sn[b] * rot_c + cs[b] * rot_s
-                cs[b] = cs[b] * rot_c - sn[b] * rot_s
-                sn[b] = s_new
+                if not fast[b]:
+                    rd[b] += half * rdd[b]
+            nf = 0
+            for b in range(nb):
+                if fast[b]:
+                    idx[nf] = b
+                    nf += 1
+            for k in range(n_sub):
+                last = k == n_sub - 1
+                for i in range(4):
+                    q[i] += v[i] * dt + a_fast[i] * h2
+                for j in range(nf):
+                    b = idx[j]
+                    r[b] += rd[b] * dt + rdd[b] * h2
+                    rdp[b] = rd[b] + rdd[b] * dt
+                    th[b] += w * dt
+                    s_new = sn[b] * rot_c + cs[b] * rot_s
+                    cs[b] = cs[b] * rot_c - sn[b] * rot_s
+                    sn[b] = s_new
+                    old_in[b] = fb[b, 0] + fb[b, 1]
+                if last:
+                    # the other balls drift the whole cell between their kicks
+                    for b in range(nb):
+                        if not fast[b]:
+                            r[b] += rd[b] * cell_dt
+                            rdp[b] = rd[b] + half * rdd[b]
+                            th[b] += w * cell_dt
+                            s_new = sn[b] * cell_c + cs[b] * cell_s
+                            cs[b] = cs[b] * cell_c - sn[b] * cell_s
+                            sn[b] = s_new
+                for i in range(4):
+                    vp[i] = v[i] + a_fast[i] * dt
+                    if last:
+                        vp[i] += half * a_slow[i]
+                if last:
+                    _forces(q, vp, r, rdp, sn, cs, w, par, st, a_new, rdd_new, fb, dt, True,
+                            every, fring)
+                    _slow_part(fring, fast, par, a_slow)
+                    for i in range(4):
+                        a_new[i] -= a_slow[i]
+                else:
+                    _forces(q, vp, r, rdp, sn, cs, w, par, st, a_new, rdd_new, fb, dt, True,
+                            fast, fring)
+                for i in range(4):
+                    v[i] += 0.5 * (a_fast[i] + a_new[i]) * dt
+                    a_fast[i] = a_new[i]
+                for b in range(nb):
+                    if fast[b]:
+                        rd[b] += 0.5 * (rdd[b] + rdd_new[b]) * dt
+                        rdd[b] = rdd_new[b]
+                t += dt
+                for j in range(nf):
+                    _log_events(idx[j], t, tan_a, sn, cs, st, fb, old_in, prev_over, ev_kind,
+                                ev_ball, ev_time, ev_value, ev_count)
             for i in range(4):
-                vp[i] = v[i] + a[i] * dt
+                v[i] += half * a_slow[i]                 # closing kick
+                a[i] = a_fast[i] + a_slow[i]
             for b in range(nb):
-                rdp[b] = rd[b] + rdd[b] * dt
-            for b in range(nb):
-                old_in[b] = fb[b, 0] + fb[b, 1]
-            _forces(q, vp, r, rdp, sn, cs, w, par, st, a_new, rdd_new, fb, dt, True)
-            for i in range(4):
-                v[i] += 0.5 * (a[i] + a_new[i]) * dt
-                a[i] = a_new[i]
-            for b in range(nb):
-                rd[b] += 0.5 * (rdd[b] + rdd_new[b]) * dt
-                rdd[b] = rdd_new[b]
-            t += dt
-            if not fine:
-                continue
-            # ---- event log
-            for b in range(nb):
-                over = cs[b] > 0.0 and abs(sn[b]) < tan_a * cs[b]
-                k = ev_count[0]
-                if over and not prev_over[b] and sn[b] < 0.0 and k < cap:
-                    ev_kind[k] = EV_ENTRY
-                    ev_ball[k] = b
-                    ev_time[k] = t
-                    ev_value[k] = 0.0
-                    ev_count[0] += 1
-                prev_over[b] = over
-                if over and old_in[b] > 0.0 and fb[b, 0] + fb[b, 1] == 0.0:
-                    k = ev_count[0]
-                    if k < cap and st[b, C_TRAIL, 5] == 0.0:
-                        ev_kind[k] = EV_DISCONNECT
-                        ev_ball[k] = b
-                        ev_time[k] = t
-                        ev_value[k] = 0.0
-                        ev_count[0] += 1
-                for cc in (C_TRAIL, C_FLOOR):
-                    if st[b, cc, 8] == -1.0:
-                        k = ev_count[0]
-                        if k + 1 < cap:
-                            ev_kind[k] = EV_IMPACT if cc == C_TRAIL else EV_FLOOR
-                            ev_ball[k] = b
-                            ev_time[k] = t
-                            ev_value[k] = st[b, cc, 1]
-                            ev_kind[k + 1] = EV_MODEL
-                            ev_ball[k + 1] = b
-                            ev_time[k + 1] = t
-                            ev_value[k + 1] = st[b, cc, 0]
-                            ev_count[0] += 2
-                        st[b, cc, 8] = 0.0
-                        if cc == C_TRAIL:
-                            st[b, cc, 8] = 1e-300  # tracking the peak from here
-                if st[b, C_TRAIL, 8] > 0.0:
-                    f = fb[b, 2]
-                    if f > st[b, C_TRAIL, 8]:
-                        st[b, C_TRAIL, 8] = f
-                    elif f < 0.5 * st[b, C_TRAIL, 8] or st[b, C_TRAIL, 5] == 0.0:
-                        k = ev_count[0]
-                        if k < cap:
-                            ev_kind[k] = EV_PEAK
-                            ev_ball[k] = b
-                            ev_time[k] = t
-                            ev_value[k] = st[b, C_TRAIL, 8]
-                            ev_count[0] += 1
-                        st[b, C_TRAIL, 8] = 0.0
+                if not fast[b]:
+                    rd[b] += half * rdd_new[b]
+                    rdd[b] = rdd_new[b]
         out[cell] = (v[3] - v_start) / cell_dt
         if (cell0 + cell) % 512 == 511:
             # re-anchor the rotated sines and cosines on the azimuths (no drift)
@@ -449,7 +654,8 @@ def static_residual(x, th, w, par, st, fb):
     rd = np.zeros(nb)
     acc = np.empty(4)
     rdd = np.empty(nb)
-    _forces(q, v, r, rd, np.sin(th), np.cos(th), w, par, st, acc, rdd, fb, 1.0, False)
+    _forces(q, v, r, rd, np.sin(th), np.cos(th), w, par, st, acc, rdd, fb, 1.0, False,
+            np.ones(nb, dtype=np.bool_), np.empty((nb, 4)))
     out = np.empty(4 + nb)
     out[:4] = acc
     out[4:] = rdd
@@ -486,11 +692,13 @@ class GeneralModel:
     :param n_coarse: steps per cell elsewhere.
     :param start_azimuth: azimuth of ball 0 at t = 0 [rad]; by default half a ball
         spacing before the spall, so that two balls straddle the load-zone centre.
+    :param multirate: near the spall, step only the balls there (and their
+        neighbours) finely; False steps all of them finely (the slower reference).
     """
 
     def __init__(self, bearing: Bearing, shaft_hz: float, radial_load: float, width: float,
                  cell_dt: float = 1.0 / 204800.0, n_sub: int = 8, n_coarse: int = 1,
-                 start_azimuth: float | None = None) -> None:
+                 start_azimuth: float | None = None, multirate: bool = True) -> None:
         if not (cell_dt > 0.0 and math.isfinite(cell_dt)):
             raise ValueError(f'cell_dt must be a positive number of seconds, got {cell_dt!r}')
         if int(n_sub) < 1 or int(n_coarse) < 1:
@@ -503,6 +711,7 @@ class GeneralModel:
         self.cell_dt = float(cell_dt)
         self.n_sub = int(n_sub)
         self.n_coarse = int(n_coarse)
+        self.multirate = bool(multirate)
         self.width = float(width)
         nb = bearing.n_balls
         self._par = np.zeros(N_PARAMS)
@@ -520,6 +729,10 @@ class GeneralModel:
         self.cs = np.cos(self.th)
         self.st = np.zeros((nb, 3, 9))
         self.fb = np.zeros((nb, 4))
+        self.fring = np.zeros((nb, 4))   # each ball's force on the rings [N]
+        self._work = np.zeros((7, max(4, nb)))          # the kernel's scratch space
+        self._flags = np.zeros((3, nb), dtype=np.bool_)
+        self._index = np.zeros(nb, dtype=np.int64)
         self._ev_kind = np.zeros(4096, dtype=np.int64)
         self._ev_ball = np.zeros(4096, dtype=np.int64)
         self._ev_time = np.zeros(4096)
@@ -559,6 +772,8 @@ class GeneralModel:
         p[P_SPALL] = 1.0 if self.width > 0.0 else 0.0
         chord = self.width / (2.0 * (b.outer_raceway_radius + b.edge_radius))
         p[P_ALPHA] = math.asin(min(chord, 1.0))
+        p[P_SIN_A] = math.sin(p[P_ALPHA])
+        p[P_COS_A] = math.cos(p[P_ALPHA])
         w = p[P_W0]
         p[P_PRE] = w * 0.3e-3 + 0.01 * p[P_ALPHA]
         p[P_POST] = w * 0.5e-3 + 0.01 * p[P_ALPHA]
@@ -607,7 +822,7 @@ class GeneralModel:
         rdd = np.empty(nb)
         _forces(self.q, self.v, self.r, self.rd, np.sin(self.th), np.cos(self.th), w,
                 self._par, np.zeros_like(self.st),
-                acc, rdd, self.fb, self.cell_dt, False)
+                acc, rdd, self.fb, self.cell_dt, False, np.ones(nb, dtype=np.bool_), self.fring)
         self.a[:] = acc
         self.rdd[:] = rdd
 
@@ -660,9 +875,11 @@ class GeneralModel:
                                   self.q, self.v,
                                   self.a, self.r, self.rd, self.rdd, self.th, self.sn,
                                   self.cs, self._par[P_W0], self._par, self.st, self.fb,
+                                  self.fring,
                                   out[done:done + m], self._ev_kind, self._ev_ball,
                                   self._ev_time, self._ev_value, self._ev_count, self._fine,
-                                  self.cells_run + done)
+                                  self.cells_run + done, self._work, self._flags,
+                                  self._index, self.multirate)
             done += m
         self.cells_run += int(n_cells)
         return out
@@ -704,7 +921,8 @@ class GeneralModel:
         rdd = np.empty(self.bearing.n_balls)
         fb = np.empty_like(self.fb)
         _forces(self.q, self.v, self.r, self.rd, np.sin(self.th), np.cos(self.th),
-                self._par[P_W0], self._par, self.st.copy(), acc, rdd, fb, self.cell_dt, False)
+                self._par[P_W0], self._par, self.st.copy(), acc, rdd, fb, self.cell_dt, False,
+                np.ones(self.bearing.n_balls, dtype=np.bool_), np.empty_like(self.fring))
         p = self._par
         on_inner = np.array([acc[0] * p[P_MI], acc[1] * p[P_MI] + p[P_LOAD]])
         on_outer = np.array([acc[2] * p[P_MO] + p[P_KO] * self.q[2] + p[P_CO] * self.v[2],
