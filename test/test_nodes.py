@@ -466,3 +466,25 @@ def test_a_drivetrain_in_two_processes(node, ros_env, tmp_path):
     stream = {kv.key: kv.value for kv in diag['rear/spall_estimator: Input stream'].values}
     assert stream['Dropped frames (seq gaps)'] == '0'
     assert '[front.bearing_simulator]' in sim_log and '[rear.bearing_simulator]' in sim_log
+
+
+def test_demo_of_a_drivetrain(ros_env):
+    # `spall-estimator demo --bearings 3`: three simulated bearings (healthy, 1 mm, 2 mm)
+    # through one simulator and one estimator process, a line per bearing
+    result = subprocess.run([str(executable('spall-estimator')), 'demo', '--bearings', '3',
+                             '--seconds', '4'], env=ros_env, capture_output=True, text=True,
+                            timeout=300)
+    assert result.returncode == 0, result.stdout + result.stderr
+    lines = {ln.split(':', 1)[0]: ln for ln in result.stdout.splitlines()
+             if ln.startswith('bearing_')}
+    assert sorted(lines) == ['bearing_1', 'bearing_2', 'bearing_3'], result.stdout
+    assert 'simulated 0 mm -> no width' in lines['bearing_1']
+    for name, width in (('bearing_2', 1.0), ('bearing_3', 2.0)):
+        line = lines[name]
+        assert f'simulated {width:g} mm -> ' in line, line
+        got = float(line.split(' -> ', 1)[1].split(' mm', 1)[0])
+        assert abs(got / width - 1) < 0.02, line
+    for line in lines.values():
+        assert ', 0 dropped, stream at ' in line, line
+        assert float(line.split('stream at ', 1)[1].split(' x', 1)[0]) > 0.0
+    assert 'CPU of one core: estimator process' in result.stdout

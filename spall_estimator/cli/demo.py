@@ -26,7 +26,7 @@ drivetrain of N bearings (the first healthy, the others with spalls of 1, 2, 3, 
 from __future__ import annotations
 
 import argparse
-import math
+from dataclasses import dataclass
 import os
 from pathlib import Path
 import signal
@@ -36,8 +36,9 @@ import tempfile
 import time
 
 from spall_estimator.cli.common import non_negative_float, positive_float
-from spall_estimator.config import default_config_path
+from spall_estimator.config import default_config_path, parameters_of_file
 from spall_estimator.errors import SpallEstimatorError
+from spall_estimator.parameters import SIMULATOR_DEFAULTS
 
 STARTUP_TIMEOUT_S = 120.0
 
@@ -85,82 +86,34 @@ def run(args: argparse.Namespace) -> int:
     """
     if args.bearings:
         return _drivetrain(args)
-    import rclpy
-    from diagnostic_msgs.msg import DiagnosticArray
-    from std_msgs.msg import Float64
-
     params = args.config or str(default_config_path())
-    with tempfile.TemporaryDirectory() as tmp:
-        demo = Path(tmp) / 'demo.yaml'
-        demo.write_text('/**:\n  ros__parameters:\n'
-                        f'    spall:\n      width: {float(args.width)!r}\n'
-                        f"    realtime: {'false' if args.fast else 'true'}\n"
-                        '    speed:\n      source: joint_states\n')
-        procs = [subprocess.Popen([str(executable(name)), '--ros-args', '--params-file', params,
-                                   '--params-file', str(demo)], stdout=subprocess.PIPE,
-                                  stderr=subprocess.STDOUT, text=True)
-                 for name in ('estimator', 'simulator')]
-        context = rclpy.Context()
-        rclpy.init(context=context)
-        node = rclpy.create_node('spall_demo', context=context)
-        executor = rclpy.executors.SingleThreadedExecutor(context=context)
-        executor.add_node(node)
-        widths: list[float] = []
-        diag: dict[str, object] = {}
-        node.create_subscription(Float64, 'spall/width', lambda m: widths.append(m.data), 10)
-
-        def on_diag(msg: DiagnosticArray) -> None:
-            for st in msg.status:
-                diag[st.name] = st
-
-        node.create_subscription(DiagnosticArray, '/diagnostics', on_diag, 10)
-        print(f'demo: Table 1 bearing ({params}), simulated spall {args.width * 1e3:g} mm; '
-              f'listening {args.seconds:g} s of stream ...', flush=True)
-
-        def streaming() -> bool:
-            st = diag.get('spall_estimator: Input stream')
-            return st is not None and any(kv.key == 'Frames received' and kv.value != '0'
-                                          for kv in st.values)
-
-        # the first start on a machine compiles the model (numba caches it): wait for frames
-        deadline = time.monotonic() + STARTUP_TIMEOUT_S
-        end = None
-        try:
-            while time.monotonic() < (end if end is not None else deadline):
-                executor.spin_once(timeout_sec=0.1)
-                if end is None and streaming():
-                    end = time.monotonic() + args.seconds
-                if any(p.poll() is not None for p in procs):
-                    break
-        finally:
-            for p in procs:
-                if p.poll() is None:
-                    p.send_signal(signal.SIGINT)
-            codes = [p.wait(timeout=20) for p in procs]
-            node.destroy_node()
-            rclpy.try_shutdown(context=context)
-        logs = [p.stdout.read() for p in procs]
-    est = diag.get('spall_estimator: Spall estimate')
-    stream = diag.get('spall_estimator: Input stream')
-    if est is None or not widths:
+    demo_text = ('/**:\n  ros__parameters:\n'
+                 f'    spall:\n      width: {float(args.width)!r}\n'
+                 f"    realtime: {'false' if args.fast else 'true'}\n"
+                 '    speed:\n      source: joint_states\n')
+    print(f'demo: Table 1 bearing ({params}), simulated spall {args.width * 1e3:g} mm; '
+          f'listening {args.seconds:g} s of stream ...', flush=True)
+    out = _run_nodes(params, demo_text, [], [''], args.seconds, widths_topic='spall/width')
+    if out is None:
+        return 1
+    est = out.diag.get('spall_estimator: Spall estimate')
+    stream = out.diag.get('spall_estimator: Input stream')
+    if est is None or not out.widths:
         print('demo: no estimate arrived; node output follows', file=sys.stderr)
-        for log in logs:
+        for log in out.logs:
             print(log, file=sys.stderr)
         return 1
-    values = {kv.key: kv.value for kv in est.values}
-    sv = {kv.key: kv.value for kv in stream.values} if stream is not None else {}
-    raw = est.level
-    code = int.from_bytes(raw, 'little') if isinstance(raw, bytes) else int(raw)
-    level = {0: 'OK', 1: 'WARN', 2: 'ERROR', 3: 'STALE'}[code]
+    values = _values(est)
+    sv = _values(stream)
     width, low, high = (values['Spall width (mm)'], values['Interval low (mm)'],
                         values['Interval high (mm)'])
     print(f'estimated spall width {width} mm (95% interval {low}-{high} mm) '
           f"from {values['Passages']} passages, simulated {args.width * 1e3:g} mm")
     print(f"time to impact {values['Time to impact (ms)']} ms, method {values['Method']}, "
-          f'health {level}: {est.message}')
+          f'health {_level(est.level)}: {est.message}')
     print(f"stream: {sv.get('Frames received', '?')} frames, "
-          f"{sv.get('Dropped frames (seq gaps)', '?')} dropped; exit codes {codes}")
-    return 0 if all(c == 0 for c in codes) else 1
+          f"{sv.get('Dropped frames (seq gaps)', '?')} dropped; exit codes {out.codes}")
+    return 0 if all(c == 0 for c in out.codes) else 1
 
 
 #: spalls of a drivetrain demo's bearings after the first, healthy one [m]
@@ -172,28 +125,48 @@ def _level(raw: object) -> str:
     return {0: 'OK', 1: 'WARN', 2: 'ERROR', 3: 'STALE'}[code]
 
 
-def _drivetrain(args: argparse.Namespace) -> int:
-    """Run N simulated bearings through one estimator process; a line per bearing."""
+def _values(status: object) -> dict[str, str]:
+    """Return the key-value pairs of a diagnostic status ({} for none)."""
+    return {kv.key: kv.value for kv in status.values} if status is not None else {}
+
+
+@dataclass
+class _Outcome:
+    """What a run of the two node processes left."""
+
+    diag: dict[str, object]        # the last status of each name
+    widths: list[float]            # spall/width as published (single bearing only) [m]
+    codes: list[int]               # exit codes of estimator and simulator
+    logs: list[str]                # their output
+    cpu: list[float]               # their CPU over the listening window [share of a core]
+    stream_rate: list[float]       # stream seconds received per second, per bearing [1]
+
+
+def _run_nodes(params: str, demo_text: str, extra: list[str], prefixes: list[str],
+               seconds: float, widths_topic: str | None = None) -> _Outcome | None:
+    """
+    Start estimator and simulator, listen ``seconds`` once every bearing streams, stop both.
+
+    :param params: the main parameter file.
+    :param demo_text: a second parameter file's text (the demo's settings).
+    :param extra: more ROS arguments for both processes.
+    :param prefixes: status name prefix of each bearing ('' for a single node,
+        ``'<name>/'`` in a drivetrain).
+    :param seconds: listening time once every bearing streams [s].
+    :param widths_topic: a width topic to collect, if any.
+    :returns: the outcome, or None (after printing why) if a bearing never streamed.
+    """
     import rclpy
     from diagnostic_msgs.msg import DiagnosticArray
+    from std_msgs.msg import Float64
 
-    n = args.bearings
-    if not 1 <= n <= 16:
-        raise SpallEstimatorError(f'--bearings must lie in [1, 16], got {n}')
-    names = [f'bearing_{k + 1}' for k in range(n)]
-    widths = [0.0] + [DRIVETRAIN_WIDTHS[k % len(DRIVETRAIN_WIDTHS)] for k in range(n - 1)]
-    params = args.config or str(default_config_path())
+    sim = {**SIMULATOR_DEFAULTS, **parameters_of_file(params, 'bearing_simulator')}
+    frame_seconds = sim['frame_size'] / sim['sample_rate']
     with tempfile.TemporaryDirectory() as tmp:
-        demo = Path(tmp) / 'drivetrain.yaml'
-        text = ('/**:\n  ros__parameters:\n'
-                f"    realtime: {'false' if args.fast else 'true'}\n")
-        for k, (name, width) in enumerate(zip(names, widths)):
-            text += (f'/{name}/bearing_simulator:\n  ros__parameters:\n'
-                     f'    spall:\n      width: {float(width)!r}\n    seed: {k}\n')
-        demo.write_text(text)
-        bearings = f"bearings:=[{', '.join(names)}]"
+        demo = Path(tmp) / 'demo.yaml'
+        demo.write_text(demo_text)
         procs = [subprocess.Popen([str(executable(exe)), '--ros-args', '--params-file', params,
-                                   '--params-file', str(demo), '-p', bearings],
+                                   '--params-file', str(demo), *extra],
                                   stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
                  for exe in ('estimator', 'simulator')]
         context = rclpy.Context()
@@ -202,34 +175,37 @@ def _drivetrain(args: argparse.Namespace) -> int:
         executor = rclpy.executors.SingleThreadedExecutor(context=context)
         executor.add_node(node)
         diag: dict[str, object] = {}
+        widths: list[float] = []
+        if widths_topic:
+            node.create_subscription(Float64, widths_topic, lambda m: widths.append(m.data), 10)
 
         def on_diag(msg: DiagnosticArray) -> None:
             for st in msg.status:
                 diag[st.name] = st
 
         node.create_subscription(DiagnosticArray, '/diagnostics', on_diag, 50)
-        print(f'demo: a drivetrain of {n} Table 1 bearings ({params}), spalls '
-              + ', '.join(f'{w * 1e3:g}' for w in widths)
-              + f' mm; listening {args.seconds:g} s of stream ...', flush=True)
 
-        def frames(name: str) -> int:
-            st = diag.get(f'{name}/spall_estimator: Input stream')
-            values = {kv.key: kv.value for kv in st.values} if st is not None else {}
-            return int(values.get('Frames received', '0') or 0)
+        def frames(prefix: str) -> int:
+            value = _values(diag.get(f'{prefix}spall_estimator: Input stream'))
+            return int(value.get('Frames received', '0') or 0)
 
+        # the first start on a machine compiles the model (numba caches it): wait for frames
         deadline = time.monotonic() + STARTUP_TIMEOUT_S
-        end = None
-        t_cpu = None
+        end = start = None
         try:
             while time.monotonic() < (end if end is not None else deadline):
                 executor.spin_once(timeout_sec=0.1)
-                if end is None and all(frames(b) > 0 for b in names):
-                    end = time.monotonic() + args.seconds
-                    t_cpu = ([_cpu(p.pid) for p in procs], time.monotonic())
+                if end is None and all(frames(p) > 0 for p in prefixes):
+                    end = time.monotonic() + seconds
+                    start = ([_cpu(p.pid) for p in procs], [frames(p) for p in prefixes],
+                             time.monotonic())
                 if any(p.poll() is not None for p in procs):
                     break
-            cpu = ([(_cpu(p.pid) - c0) / (time.monotonic() - t_cpu[1])
-                    for p, c0 in zip(procs, t_cpu[0])] if t_cpu else [math.nan, math.nan])
+            if start is not None:
+                elapsed = time.monotonic() - start[2]
+                cpu = [(_cpu(p.pid) - c0) / elapsed for p, c0 in zip(procs, start[0])]
+                rate = [(frames(p) - f0) * frame_seconds / elapsed
+                        for p, f0 in zip(prefixes, start[1])]
         finally:
             for p in procs:
                 if p.poll() is None:
@@ -238,27 +214,50 @@ def _drivetrain(args: argparse.Namespace) -> int:
             node.destroy_node()
             rclpy.try_shutdown(context=context)
         logs = [p.stdout.read() for p in procs]
-    if end is None:
+    if start is None:
         print('demo: not every bearing streamed; node output follows', file=sys.stderr)
         for log in logs:
             print(log, file=sys.stderr)
+        return None
+    return _Outcome(diag, widths, codes, logs, cpu, rate)
+
+
+def _drivetrain(args: argparse.Namespace) -> int:
+    """Run N simulated bearings through one estimator process; a line per bearing."""
+    n = args.bearings
+    if not 1 <= n <= 16:
+        raise SpallEstimatorError(f'--bearings must lie in [1, 16], got {n}')
+    names = [f'bearing_{k + 1}' for k in range(n)]
+    widths = [0.0] + [DRIVETRAIN_WIDTHS[k % len(DRIVETRAIN_WIDTHS)] for k in range(n - 1)]
+    params = args.config or str(default_config_path())
+    text = ('/**:\n  ros__parameters:\n'
+            f"    realtime: {'false' if args.fast else 'true'}\n")
+    for k, (name, width) in enumerate(zip(names, widths)):
+        text += (f'/{name}/bearing_simulator:\n  ros__parameters:\n'
+                 f'    spall:\n      width: {float(width)!r}\n    seed: {k}\n')
+    print(f'demo: a drivetrain of {n} Table 1 bearings ({params}), spalls '
+          + ', '.join(f'{w * 1e3:g}' for w in widths)
+          + f' mm; listening {args.seconds:g} s of stream ...', flush=True)
+    out = _run_nodes(params, text, ['-p', f"bearings:=[{', '.join(names)}]"],
+                     [f'{name}/' for name in names], args.seconds)
+    if out is None:
         return 1
     ok = True
-    for name, width in zip(names, widths):
-        est = diag.get(f'{name}/spall_estimator: Spall estimate')
-        stream = diag.get(f'{name}/spall_estimator: Input stream')
-        v = {kv.key: kv.value for kv in est.values} if est is not None else {}
-        sv = {kv.key: kv.value for kv in stream.values} if stream is not None else {}
+    for name, width, rate in zip(names, widths, out.stream_rate):
+        est = out.diag.get(f'{name}/spall_estimator: Spall estimate')
+        v = _values(est)
+        sv = _values(out.diag.get(f'{name}/spall_estimator: Input stream'))
         got = (f"{v['Spall width (mm)']} mm ({v['Interval low (mm)']}-"
                f"{v['Interval high (mm)']})" if v.get('Spall width (mm)') else 'no width')
         health = f'{_level(est.level)}: {est.message}' if est is not None else 'no status'
         dropped = sv.get('Dropped frames (seq gaps)', '?')
         ok = ok and dropped == '0'
         print(f'{name}: simulated {width * 1e3:g} mm -> {got}; {health}; '
-              f"{sv.get('Frames received', '?')} frames, {dropped} dropped")
-    print(f'CPU of one core: estimator process {100 * cpu[0]:.0f}%, simulator process '
-          f'{100 * cpu[1]:.0f}%; exit codes {codes}')
-    return 0 if ok and all(c == 0 for c in codes) else 1
+              f"{sv.get('Frames received', '?')} frames, {dropped} dropped, "
+              f'stream at {rate:.2f} x real time')
+    print(f'CPU of one core: estimator process {100 * out.cpu[0]:.0f}%, simulator process '
+          f'{100 * out.cpu[1]:.0f}%; exit codes {out.codes}')
+    return 0 if ok and all(c == 0 for c in out.codes) else 1
 
 
 def _cpu(pid: int) -> float:
