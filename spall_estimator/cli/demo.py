@@ -20,7 +20,8 @@ Starts the installed ``simulator`` and ``estimator`` executables with
 seconds of stream, and prints the estimated width and its interval beside the
 simulated one. The README's main command runs it. With ``--bearings N`` it runs a
 drivetrain of N bearings (the first healthy, the others with spalls of 1, 2, 3, 1.5,
-2.5 ... mm) in two processes and prints a line per bearing.
+2.5 ... mm): one estimator process for all, one simulator process per four bearings,
+and prints a line per bearing.
 """
 
 from __future__ import annotations
@@ -57,8 +58,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--fast', action='store_true',
                         help='let the simulator run as fast as it can (default: real time)')
     parser.add_argument('--bearings', type=int, default=0, metavar='N',
-                        help='simulate a drivetrain of N bearings in one simulator and one '
-                        'estimator process (default 0: one bearing, as the README runs it)')
+                        help='simulate a drivetrain of N bearings: one estimator process, '
+                        'a simulator process per four bearings (default 0: one bearing, as '
+                        'the README runs it)')
 
 
 def executable(name: str) -> Path:
@@ -93,7 +95,8 @@ def run(args: argparse.Namespace) -> int:
                  '    speed:\n      source: joint_states\n')
     print(f'demo: Table 1 bearing ({params}), simulated spall {args.width * 1e3:g} mm; '
           f'listening {args.seconds:g} s of stream ...', flush=True)
-    out = _run_nodes(params, demo_text, [], [''], args.seconds, widths_topic='spall/width')
+    out = _run_nodes(params, demo_text, [('estimator', []), ('simulator', [])], [''],
+                     args.seconds, widths_topic='spall/width')
     if out is None:
         return 1
     est = out.diag.get('spall_estimator: Spall estimate')
@@ -116,6 +119,8 @@ def run(args: argparse.Namespace) -> int:
     return 0 if all(c == 0 for c in out.codes) else 1
 
 
+#: bearings one simulator process of the drivetrain demo serves (about 80% of a core)
+SIMULATED_PER_PROCESS = 4
 #: spalls of a drivetrain demo's bearings after the first, healthy one [m]
 DRIVETRAIN_WIDTHS = (1e-3, 2e-3, 3e-3, 1.5e-3, 2.5e-3, 3.5e-3, 0.75e-3)
 
@@ -136,20 +141,22 @@ class _Outcome:
 
     diag: dict[str, object]        # the last status of each name
     widths: list[float]            # spall/width as published (single bearing only) [m]
-    codes: list[int]               # exit codes of estimator and simulator
+    codes: list[int]               # exit codes of the processes (estimator first)
     logs: list[str]                # their output
     cpu: list[float]               # their CPU over the listening window [share of a core]
     stream_rate: list[float]       # stream seconds received per second, per bearing [1]
 
 
-def _run_nodes(params: str, demo_text: str, extra: list[str], prefixes: list[str],
-               seconds: float, widths_topic: str | None = None) -> _Outcome | None:
+def _run_nodes(params: str, demo_text: str, commands: list[tuple[str, list[str]]],
+               prefixes: list[str], seconds: float,
+               widths_topic: str | None = None) -> _Outcome | None:
     """
-    Start estimator and simulator, listen ``seconds`` once every bearing streams, stop both.
+    Start the node processes, listen ``seconds`` once every bearing streams, stop them.
 
     :param params: the main parameter file.
     :param demo_text: a second parameter file's text (the demo's settings).
-    :param extra: more ROS arguments for both processes.
+    :param commands: each process's executable and further ROS arguments (the
+        estimator first).
     :param prefixes: status name prefix of each bearing ('' for a single node,
         ``'<name>/'`` in a drivetrain).
     :param seconds: listening time once every bearing streams [s].
@@ -168,7 +175,7 @@ def _run_nodes(params: str, demo_text: str, extra: list[str], prefixes: list[str
         procs = [subprocess.Popen([str(executable(exe)), '--ros-args', '--params-file', params,
                                    '--params-file', str(demo), *extra],
                                   stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-                 for exe in ('estimator', 'simulator')]
+                 for exe, extra in commands]
         context = rclpy.Context()
         rclpy.init(context=context)
         node = rclpy.create_node('spall_demo', context=context)
@@ -238,8 +245,12 @@ def _drivetrain(args: argparse.Namespace) -> int:
     print(f'demo: a drivetrain of {n} Table 1 bearings ({params}), spalls '
           + ', '.join(f'{w * 1e3:g}' for w in widths)
           + f' mm; listening {args.seconds:g} s of stream ...', flush=True)
-    out = _run_nodes(params, text, ['-p', f"bearings:=[{', '.join(names)}]"],
-                     [f'{name}/' for name in names], args.seconds)
+    # one simulator process per SIMULATED_PER_PROCESS bearings: a process is one core
+    groups = [names[k:k + SIMULATED_PER_PROCESS]
+              for k in range(0, n, SIMULATED_PER_PROCESS)]
+    commands = [('estimator', ['-p', f"bearings:=[{', '.join(names)}]"])] + [
+        ('simulator', ['-p', f"bearings:=[{', '.join(g)}]"]) for g in groups]
+    out = _run_nodes(params, text, commands, [f'{name}/' for name in names], args.seconds)
     if out is None:
         return 1
     ok = True
@@ -255,8 +266,9 @@ def _drivetrain(args: argparse.Namespace) -> int:
         print(f'{name}: simulated {width * 1e3:g} mm -> {got}; {health}; '
               f"{sv.get('Frames received', '?')} frames, {dropped} dropped, "
               f'stream at {rate:.2f} x real time')
-    print(f'CPU of one core: estimator process {100 * out.cpu[0]:.0f}%, simulator process '
-          f'{100 * out.cpu[1]:.0f}%; exit codes {out.codes}')
+    sims = ', '.join(f'{100 * c:.0f}%' for c in out.cpu[1:])
+    print(f'CPU of one core: estimator process {100 * out.cpu[0]:.0f}%, simulator '
+          f"process{'es' if len(groups) > 1 else ''} {sims}; exit codes {out.codes}")
     return 0 if ok and all(c == 0 for c in out.codes) else 1
 
 
