@@ -26,6 +26,7 @@ from spall_estimator.estimation.estimator import BASIS_ENSEMBLE, BASIS_PASSAGES,
 from spall_estimator.estimation.estimator import SpallEstimator, timing_model
 from spall_estimator.physics.bearing import Bearing
 from spall_estimator.simulation.phenomenological import passage_signal
+from spall_estimator.simulation.sensor import SensorOptions
 from spall_estimator.simulation.simulator import BearingSimulator
 
 B = Bearing()
@@ -199,3 +200,16 @@ def test_healthy_bearing_in_noise_is_not_flagged(std):
     assert math.isnan(e.width)
     assert FLAG_NOISE not in e.flags
     assert e.line_db < 13.0
+
+
+@pytest.mark.parametrize('std', [0.0, 0.01, 0.05])
+def test_healthy_bearing_with_varying_compliance_is_not_flagged(std):
+    # the general model's healthy bearing vibrates at the ball-pass frequency (varying
+    # compliance, about 0.3% of F_c / m_o): a strong line in the squared envelope, but no
+    # de-stress of a spall's size in the ensemble, so no claim of hidden impacts
+    sim = BearingSimulator(B, 0.0, HZ, F, sample_rate=FS,
+                           sensor=SensorOptions(noise_std=std), seed=2)
+    e = feed(sim.read(int(6 * FS)))
+    assert math.isnan(e.width)
+    assert FLAG_NOISE not in e.flags
+    assert e.line_db > 20.0     # the periodic vibration is there

@@ -512,6 +512,7 @@ class EnsembleTiming:
         through its spike filter [1] (see ``DetectorSettings.impact_sharpness``).
     :param aligned: share of the passages whose score exceeds the noise's
         ``null_quantile`` score [1] (NaN untested).
+    :param destress: height of the average's de-stress A over its baseline [m/s^2].
     """
 
     count: int
@@ -525,6 +526,7 @@ class EnsembleTiming:
     mf_snr: float = math.nan
     null_depth: float = math.nan
     sharpness: float = math.nan
+    destress: float = math.nan
 
 
 def _first_impact(y: npt.NDArray[np.float64], z: npt.NDArray[np.float64], lo: int, hi: int,
@@ -641,7 +643,7 @@ def time_ensemble(segs: npt.ArrayLike, pre: int, fs: float,
                 and float(np.std(tb)) <= s.max_spread * tti and -mean[k] >= s.min_snr * noise
                 and aligned)
     return EnsembleTiming(n, float(tti), tb, snr, float(-mean[k]), int(where), bool(resolved),
-                          share, mf_snr, null_depth, float(sharpness))
+                          share, mf_snr, null_depth, float(sharpness), float(top))
 
 
 class BallPassLine:

@@ -80,6 +80,12 @@ BASIS_ENSEMBLE = 'ensemble'
 #: impacts at an impact-to-noise ratio of 1 give 16-27 dB (BENCHMARKS.md) [dB]
 LINE_DB = 13.0
 
+#: a ball-pass line is evidence of a hidden spall only if the ensemble's de-stress A is
+#: at least this share of F_c / m_o (the central ball's load over the outer ring's mass:
+#: the ring's acceleration when that load leaves it, Sect. 2.4): spalls of 1-2 mm under
+#: noise give 17-50%, a healthy bearing's varying compliance 0.2-0.5% (BENCHMARKS.md) [1]
+DESTRESS_MIN_SHARE = 0.02
+
 #: new ensemble passages between two timings of the ensemble (a timing with its bootstrap
 #: costs about 20 ms) [1]
 ENSEMBLE_EVERY = 96
@@ -416,6 +422,7 @@ class SpallEstimator:
         self._changes = 0                       # load or method changes (revision)
         self._peak: tuple[tuple, float] = ((), math.nan)   # (window state, impact peak)
         self._gate = (-math.inf, math.nan)      # (stream time, ball-pass line [dB]) of the gate
+        self._scale = (math.nan, math.nan)      # (radial load [N], F_c / m_o [m/s^2])
         self._check_load(radial_load)
 
     # ------------------------------------------------------------ operating point
@@ -630,7 +637,11 @@ class SpallEstimator:
         periodic = line >= LINE_DB
         if ens is not None and ens.resolved and periodic:
             return self._ensemble_estimate(ens, flags, chain)
-        if ens is not None and ens.count >= self._tracker.settings.min_passages and periodic:
+        # a line without a de-stress of a spall's size is a smooth load variation at the
+        # ball-pass frequency (a healthy bearing's varying compliance), not hidden impacts
+        unloads = ens is not None and ens.destress >= DESTRESS_MIN_SHARE * self._destress_scale()
+        if ens is not None and ens.count >= self._tracker.settings.min_passages and periodic \
+                and unloads:
             # impacts repeat at the ball-pass period, but even the ensemble of many
             # passages cannot time their events: no width
             flags.add(FLAG_NOISE)
@@ -728,6 +739,13 @@ class SpallEstimator:
         return Estimate(width, (float(min(lo, width)), float(max(hi, width))), ens.tti_ad,
                         ens.count, self.n_rejected, self.method, tuple(sorted(flags)),
                         self._impact_peak(), basis=BASIS_ENSEMBLE, **chain)
+
+    def _destress_scale(self) -> float:
+        """Give F_c / m_o at the radial load: the de-stress's scale [m/s^2]."""
+        if self._scale[0] != self.radial_load:
+            central = self.bearing.load_distribution(self.radial_load).central_load
+            self._scale = (self.radial_load, central / self.bearing.outer_mass)
+        return self._scale[1]
 
     def _snr(self, ens: EnsembleTiming | None) -> float:
         noise = self._detector.noise
