@@ -21,7 +21,7 @@ from numpy.testing import assert_allclose
 import pytest
 from spall_estimator.detection.detector import EventDetector
 from spall_estimator.detection.ensemble import BallPassLine, EnsembleSettings, ImpactTracker
-from spall_estimator.detection.ensemble import time_ensemble
+from spall_estimator.detection.ensemble import time_ensemble, track, track_direct
 from spall_estimator.estimation.estimator import BASIS_ENSEMBLE, BASIS_PASSAGES, FLAG_NOISE
 from spall_estimator.estimation.estimator import SpallEstimator, timing_model
 from spall_estimator.physics.bearing import Bearing
@@ -213,3 +213,25 @@ def test_healthy_bearing_with_varying_compliance_is_not_flagged(std):
     assert math.isnan(e.width)
     assert FLAG_NOISE not in e.flags
     assert e.line_db > 20.0     # the periodic vibration is there
+
+
+@pytest.mark.parametrize('period, half, spikes', [(717.3, 59, 4.0), (300.7, 30, 4.0),
+                                                  (100.2, 40, 4.0), (717.3, 59, 400.0)])
+def test_distance_transform_gives_the_direct_programme(period, half, spikes):
+    # the tracker's max-plus step by the envelope of parabolas, against trying every
+    # predecessor: the same sequence scores and predecessors, bit for bit, over two
+    # batches; huge isolated spikes put envelope maxima outside the windows (the fallback)
+    rng = np.random.default_rng(3)
+    n = 60_000
+    score = rng.normal(size=n)
+    score[::int(period)] += 4.0
+    score[rng.integers(0, n, 20)] += spikes
+    inv2var = 0.5 / (0.02 * period) ** 2
+    out = []
+    for f in (track, track_direct):
+        delta, back = np.zeros(n), np.full(n, -1, dtype=np.int64)
+        f(score, delta, back, 50, n // 3, 50, period, half, inv2var)
+        f(score, delta, back, n // 3, n, 50, period, half, inv2var)
+        out.append((delta, back))
+    assert np.array_equal(out[0][0], out[1][0])
+    assert np.array_equal(out[0][1], out[1][1])

@@ -128,24 +128,12 @@ class EnsembleSettings:
 
 
 @numba.njit(cache=True)
-def track(score, delta, back, start, stop, first, period, half, inv2var):
+def track_direct(score, delta, back, start, stop, first, period, half, inv2var):
     """
-    Advance the impact-sequence programme over samples ``start .. stop - 1``.
+    Advance the impact-sequence programme over samples ``start .. stop - 1``, directly.
 
-    ``delta[t]`` is the best summed score of a sequence of impacts ending with one at
-    ``t``: ``score[t]`` plus the best ``delta[u] - (t - u - period)^2 inv2var`` over the
-    predecessors ``u`` within ``half`` samples of ``t - period``; ``back[t]`` is that
-    ``u`` (-1 where a sequence starts).
-
-    :param score: score of an impact at each sample [noise stds].
-    :param delta: best sequence scores (written from ``start``).
-    :param back: predecessors (written from ``start``).
-    :param start: first sample to compute.
-    :param stop: one past the last.
-    :param first: first sample a sequence may use (the start of the stream).
-    :param period: expected spacing of the impacts [samples, fractional].
-    :param half: half-width of the predecessors' window [samples].
-    :param inv2var: weight of the squared spacing error [1/samples^2].
+    The reference of :func:`track` (the same arguments and results): every predecessor
+    of every sample is tried, ``2 half + 1`` operations a sample.
     """
     for t in range(start, stop):
         c = t - period
@@ -169,6 +157,97 @@ def track(score, delta, back, start, stop, first, period, half, inv2var):
         else:
             delta[t] = score[t] + best
             back[t] = arg
+
+
+@numba.njit(cache=True)
+def track(score, delta, back, start, stop, first, period, half, inv2var):
+    """
+    Advance the impact-sequence programme over samples ``start .. stop - 1``.
+
+    ``delta[t]`` is the best summed score of a sequence of impacts ending with one at
+    ``t``: ``score[t]`` plus the best ``delta[u] - (t - u - period)^2 inv2var`` over the
+    predecessors ``u`` within ``half`` samples of ``t - period``; ``back[t]`` is that
+    ``u`` (-1 where a sequence starts).
+
+    The max-plus step is a distance transform of parabolas (Felzenszwalb and
+    Huttenlocher, 2012): for a run of targets shorter than ``period - half`` (so their
+    predecessors are all known), the upper envelope of the predecessors' parabolas is
+    built once and walked with the targets, a few operations a sample instead of
+    ``2 half + 1``. A target whose envelope maximum lies outside its own window (a far
+    predecessor much higher) is done directly, so the results are those of
+    :func:`track_direct`.
+
+    :param score: score of an impact at each sample [noise stds].
+    :param delta: best sequence scores (written from ``start``).
+    :param back: predecessors (written from ``start``).
+    :param start: first sample to compute.
+    :param stop: one past the last.
+    :param first: first sample a sequence may use (the start of the stream).
+    :param period: expected spacing of the impacts [samples, fractional].
+    :param half: half-width of the predecessors' window [samples].
+    :param inv2var: weight of the squared spacing error [1/samples^2].
+    """
+    run = int(period) - half - 1
+    if run < 8 or inv2var <= 0.0:
+        track_direct(score, delta, back, start, stop, first, period, half, inv2var)
+        return
+    size = run + 2 * half + 4
+    env = np.empty(size, dtype=np.int64)   # the envelope's parabolas (predecessors)
+    cut = np.empty(size + 1)               # where each takes over [samples from lo]
+    t = start
+    while t < stop:
+        t1 = min(stop, t + run)
+        lo = max(first, int(math.floor(t - period)) - half)
+        hi = min(int(math.ceil(t1 - 1 - period)) + half, t - 1)
+        k = -1
+        if lo <= hi:
+            # upper envelope of delta[u] - w (x - u)^2, in coordinates from lo
+            k = 0
+            env[0] = lo
+            cut[0] = -np.inf
+            cut[1] = np.inf
+            for q in range(lo + 1, hi + 1):
+                fq = -delta[q] + inv2var * (q - lo) * (q - lo)
+                while True:
+                    p = env[k]
+                    fp = -delta[p] + inv2var * (p - lo) * (p - lo)
+                    x = (fq - fp) / (2.0 * inv2var * (q - p))
+                    if x > cut[k]:     # cut[0] is -inf: the loop ends at k = 0
+                        break
+                    k -= 1
+                k += 1
+                env[k] = q
+                cut[k] = x
+                cut[k + 1] = np.inf
+        m = 0
+        for tt in range(t, t1):
+            c = tt - period
+            wlo = int(math.floor(c)) - half
+            whi = int(math.ceil(c)) + half
+            if wlo < first:
+                wlo = first
+            if whi > tt - 1:
+                whi = tt - 1
+            if wlo > whi or k < 0:
+                delta[tt] = score[tt]
+                back[tt] = -1
+                continue
+            xc = c - lo
+            while m < k and cut[m + 1] < xc:
+                m += 1
+            u = env[m]
+            if wlo <= u <= whi:
+                d = tt - u - period
+                delta[tt] = score[tt] + (delta[u] - d * d * inv2var)
+                back[tt] = u
+            else:
+                track_direct(score, delta, back, tt, tt + 1, first, period, half, inv2var)
+        t = t1
+
+
+#: a matched filter up to this long is applied directly, longer ones by FFT (direct is
+#: twice as quick at 150-300 taps on 80 ms batches, even at 600) [samples]
+DIRECT_TAPS = 400
 
 
 class ImpactTracker:
@@ -340,6 +419,8 @@ class ImpactTracker:
             return -np.correlate(seg, self._spike, mode='valid')
         h = self._template
         seg = self._y[lo - self._pre - b0:hi + self._post - b0]
+        if h.size <= DIRECT_TAPS:
+            return np.correlate(seg, h, mode='valid')[:hi - lo]
         return oaconvolve(seg, h[::-1], mode='valid')[:hi - lo]
 
     def _advance(self, end: int, nominal: float) -> None:
@@ -646,6 +727,22 @@ def time_ensemble(segs: npt.ArrayLike, pre: int, fs: float,
                           share, mf_snr, null_depth, float(sharpness), float(top))
 
 
+def _smooth_length(n: int) -> int:
+    """Return the largest length up to ``n`` with no prime factor above 5 [samples]."""
+    best = 1
+    p2 = 1
+    while p2 <= n:
+        p3 = p2
+        while p3 <= n:
+            p5 = p3
+            while p5 <= n:
+                best = max(best, p5)
+                p5 *= 5
+            p3 *= 3
+        p2 *= 2
+    return best
+
+
 class BallPassLine:
     """
     The outer race's ball-pass line in the squared envelope: impacts repeat or not.
@@ -653,7 +750,8 @@ class BallPassLine:
     The classic test of bearing diagnostics: impacts once a ball-pass period put a line
     at the ball-pass frequency into the spectrum of the signal's squared envelope, whether
     or not single impacts stand out of the noise. The squared high-passed signal is
-    averaged down to about ``rate`` and its last ``seconds`` kept; :meth:`line_db` gives
+    averaged down to about ``rate`` and its last ``seconds`` kept (cut to a length whose FFT
+    is quick: 9.7 s of 10 at 4267 Hz); :meth:`line_db` gives
     the spectrum's highest value near the ball-pass frequency (7% below it to 3% above:
     the cage slips back) over the median of the band around it.
 
@@ -666,7 +764,9 @@ class BallPassLine:
                  ) -> None:
         self._down = max(int(round(sample_rate / rate)), 1)
         self.rate = sample_rate / self._down
-        self._keep = int(seconds * self.rate)
+        # the kept length is the longest with prime factors 2, 3 and 5 alone: its FFT
+        # costs 0.7 ms where 10 s at 4267 Hz (2 x 3 x 13 x 547) took 10 ms
+        self._keep = _smooth_length(int(seconds * self.rate))
         self.reset()
 
     def reset(self) -> None:
