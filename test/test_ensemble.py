@@ -205,14 +205,15 @@ def test_healthy_bearing_in_noise_is_not_flagged(std):
 @pytest.mark.parametrize('std', [0.0, 0.01, 0.05])
 def test_healthy_bearing_with_varying_compliance_is_not_flagged(std):
     # the general model's healthy bearing vibrates at the ball-pass frequency (varying
-    # compliance, about 0.3% of F_c / m_o): a strong line in the squared envelope, but no
-    # de-stress of a spall's size in the ensemble, so no claim of hidden impacts
+    # compliance): a prominent line in the squared envelope, but of 0.15% of F_c / m_o
+    # where a spall's is several percent, so no claim of hidden impacts
     sim = BearingSimulator(B, 0.0, HZ, F, sample_rate=FS,
                            sensor=SensorOptions(noise_std=std), seed=2)
     e = feed(sim.read(int(6 * FS)))
     assert math.isnan(e.width)
     assert FLAG_NOISE not in e.flags
     assert e.line_db > 20.0     # the periodic vibration is there
+    assert e.line_amplitude < 0.2e-2 * B.load_distribution(F).central_load / B.outer_mass
 
 
 @pytest.mark.parametrize('period, half, spikes', [(717.3, 59, 4.0), (300.7, 30, 4.0),

@@ -593,7 +593,6 @@ class EnsembleTiming:
         through its spike filter [1] (see ``DetectorSettings.impact_sharpness``).
     :param aligned: share of the passages whose score exceeds the noise's
         ``null_quantile`` score [1] (NaN untested).
-    :param destress: height of the average's de-stress A over its baseline [m/s^2].
     """
 
     count: int
@@ -607,7 +606,6 @@ class EnsembleTiming:
     mf_snr: float = math.nan
     null_depth: float = math.nan
     sharpness: float = math.nan
-    destress: float = math.nan
 
 
 def _first_impact(y: npt.NDArray[np.float64], z: npt.NDArray[np.float64], lo: int, hi: int,
@@ -724,7 +722,7 @@ def time_ensemble(segs: npt.ArrayLike, pre: int, fs: float,
                 and float(np.std(tb)) <= s.max_spread * tti and -mean[k] >= s.min_snr * noise
                 and aligned)
     return EnsembleTiming(n, float(tti), tb, snr, float(-mean[k]), int(where), bool(resolved),
-                          share, mf_snr, null_depth, float(sharpness), float(top))
+                          share, mf_snr, null_depth, float(sharpness))
 
 
 def _smooth_length(n: int) -> int:
@@ -773,6 +771,8 @@ class BallPassLine:
         """Forget the envelope."""
         self._env = np.zeros(0)
         self._rest = np.zeros(0)
+        self._total = 0                          # envelope samples made so far
+        self._spec: tuple = (-1, None, None)     # (at _total, spectrum, frequencies)
 
     @property
     def seconds(self) -> float:
@@ -791,11 +791,41 @@ class BallPassLine:
         if whole:
             self._env = np.concatenate([self._env, x[:whole].reshape(-1, self._down)
                                         .mean(axis=1)])[-self._keep:]
+            self._total += whole // self._down
 
     @property
     def full(self) -> bool:
         """Whether the kept envelope spans its whole ``seconds`` [bool]."""
         return self._env.size >= self._keep
+
+    def _spectrum(self) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
+        """Amplitude spectrum of the kept envelope [m^2/s^4] and its frequencies [Hz]."""
+        n = self._env.size
+        if self._spec[0] != self._total:
+            window = np.hanning(n)
+            spec = np.abs(np.fft.rfft((self._env - self._env.mean()) * window)) / \
+                (0.5 * window.sum())
+            self._spec = (self._total, spec, np.fft.rfftfreq(n, 1.0 / self.rate))
+        return self._spec[1], self._spec[2]
+
+    def line_amplitude(self, ball_pass_hz: float) -> float:
+        """
+        Size of the ball-pass component [m/s^2]; NaN with under 2 s of envelope.
+
+        The square root of the squared envelope's largest amplitude within -7%/+3% of the
+        ball-pass frequency: a coherent line, so noise does not raise it as it lowers the
+        line's prominence (:meth:`line_db`). Impacts and de-stresses of a spall give a
+        few percent of F_c / m_o and more; a healthy bearing's varying compliance under
+        0.2% (BENCHMARKS.md).
+
+        :param ball_pass_hz: the outer race's ball-pass frequency at the speed [Hz].
+        :returns: the amplitude's square root.
+        """
+        if self._env.size < 2.0 * self.rate or not 0.0 < 1.03 * ball_pass_hz < 0.5 * self.rate:
+            return math.nan
+        spec, f = self._spectrum()
+        band = (f >= 0.93 * ball_pass_hz) & (f <= 1.03 * ball_pass_hz)
+        return math.sqrt(float(spec[band].max())) if band.any() else math.nan
 
     def line_db(self, ball_pass_hz: float) -> float:
         """
@@ -808,9 +838,8 @@ class BallPassLine:
         n = self._env.size
         if n < 2.0 * self.rate or not 0.0 < 1.5 * ball_pass_hz < 0.5 * self.rate:
             return math.nan
-        e = self._env - self._env.mean()
-        spec = np.abs(np.fft.rfft(e * np.hanning(n))) ** 2
-        f = np.fft.rfftfreq(n, 1.0 / self.rate)
+        spec, f = self._spectrum()
+        spec = spec ** 2
         band = (f >= 0.93 * ball_pass_hz) & (f <= 1.03 * ball_pass_hz)
         around = (f >= 0.5 * ball_pass_hz) & (f <= 1.5 * ball_pass_hz) & ~band
         if not band.any() or around.sum() < 8:

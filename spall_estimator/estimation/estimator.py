@@ -80,11 +80,13 @@ BASIS_ENSEMBLE = 'ensemble'
 #: impacts at an impact-to-noise ratio of 1 give 16-27 dB (BENCHMARKS.md) [dB]
 LINE_DB = 13.0
 
-#: a ball-pass line is evidence of a hidden spall only if the ensemble's de-stress A is
-#: at least this share of F_c / m_o (the central ball's load over the outer ring's mass:
-#: the ring's acceleration when that load leaves it, Sect. 2.4): spalls of 1-2 mm under
-#: noise give 17-50%, a healthy bearing's varying compliance 0.2-0.5% (BENCHMARKS.md) [1]
-DESTRESS_MIN_SHARE = 0.02
+#: a ball-pass line is evidence of a hidden spall only if its amplitude (the square root
+#: of the squared envelope's ball-pass component, BallPassLine.line_amplitude) is at least
+#: this share of F_c / m_o (the central ball's load over the outer ring's mass: the ring's
+#: acceleration when that load leaves it, Sect. 2.4): spalls of 0.75-2 mm under noise at
+#: impact-to-noise ratios 1-2 give 6.8-18%, a healthy bearing's varying compliance
+#: 0.03-0.15% whatever the noise (BENCHMARKS.md) [1]
+LINE_MIN_SHARE = 0.01
 
 #: new ensemble passages between two timings of the ensemble (a timing with its bootstrap
 #: costs about 20 ms) [1]
@@ -313,6 +315,8 @@ class Estimate:
     :param basis: :data:`BASIS_PASSAGES` or :data:`BASIS_ENSEMBLE`.
     :param line_db: prominence of the ball-pass line in the squared envelope's spectrum
         [dB] (NaN until it has been looked at).
+    :param line_amplitude: that line's size, the square root of its amplitude [m/s^2]
+        (NaN until it has been looked at).
     """
 
     width: float
@@ -329,6 +333,7 @@ class Estimate:
     snr: float = math.nan
     basis: str = BASIS_PASSAGES
     line_db: float = math.nan
+    line_amplitude: float = math.nan
 
 
 @lru_cache(maxsize=16)
@@ -622,7 +627,8 @@ class SpallEstimator:
         trusted = len(widths) >= 6 and FLAG_LOW_DETECTION not in flags
         ens, line = (None, math.nan) if trusted else self._ensemble()
         chain = {'chain_modes': eq.modes, 'chain_noise_gain': eq.noise_gain,
-                 'sharpness': sharpness, 'snr': self._snr(ens), 'line_db': line}
+                 'sharpness': sharpness, 'snr': self._snr(ens), 'line_db': line,
+                 'line_amplitude': self._line_amplitude() if math.isfinite(line) else math.nan}
         # most passages too short to resolve, or balls that unload the ring once a
         # ball-pass period but never strike (dual point contact): at most the lower bound
         unresolved = bool(self._recent) and \
@@ -637,11 +643,11 @@ class SpallEstimator:
         periodic = line >= LINE_DB
         if ens is not None and ens.resolved and periodic:
             return self._ensemble_estimate(ens, flags, chain)
-        # a line without a de-stress of a spall's size is a smooth load variation at the
+        # a line far smaller than a spall's unloading is a smooth load variation at the
         # ball-pass frequency (a healthy bearing's varying compliance), not hidden impacts
-        unloads = ens is not None and ens.destress >= DESTRESS_MIN_SHARE * self._destress_scale()
+        strong = chain['line_amplitude'] >= LINE_MIN_SHARE * self._destress_scale()
         if ens is not None and ens.count >= self._tracker.settings.min_passages and periodic \
-                and unloads:
+                and strong:
             # impacts repeat at the ball-pass period, but even the ensemble of many
             # passages cannot time their events: no width
             flags.add(FLAG_NOISE)
@@ -739,6 +745,12 @@ class SpallEstimator:
         return Estimate(width, (float(min(lo, width)), float(max(hi, width))), ens.tti_ad,
                         ens.count, self.n_rejected, self.method, tuple(sorted(flags)),
                         self._impact_peak(), basis=BASIS_ENSEMBLE, **chain)
+
+    def _line_amplitude(self) -> float:
+        """Give the ball-pass line's amplitude at the current speed [m/s^2]."""
+        if not self._speed_hz > 0:
+            return math.nan
+        return self._line.line_amplitude(self.bearing.ball_pass_frequency_outer(self._speed_hz))
 
     def _destress_scale(self) -> float:
         """Give F_c / m_o at the radial load: the de-stress's scale [m/s^2]."""

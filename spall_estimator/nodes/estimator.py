@@ -449,6 +449,8 @@ class SpallEstimatorNode(Node):
             ('Impact sharpness', f'{e.sharpness:.2f}' if math.isfinite(e.sharpness) else ''),
             ('Impact-to-noise ratio', f'{e.snr:.3g}' if math.isfinite(e.snr) else ''),
             ('Ball-pass line (dB)', f'{e.line_db:.1f}' if math.isfinite(e.line_db) else ''),
+            ('Ball-pass line amplitude (m/s^2)',
+             f'{e.line_amplitude:.4g}' if math.isfinite(e.line_amplitude) else ''),
             ('Estimate basis', e.basis),
             ('Growth rate (mm/h)', _per_hour(self.trend.rate)),
             ('Growth rate low (mm/h)', _per_hour(self.trend.ci[0])),
