@@ -127,6 +127,15 @@ class EnsembleSettings:
                                  f'got {getattr(self, name)!r}')
 
 
+@numba.njit(cache=True, inline='always')
+def _window(t, period, half, first):
+    """Predecessors of sample ``t``: within ``half`` of ``t - period``, from ``first``."""
+    c = t - period
+    lo = int(math.floor(c)) - half
+    hi = int(math.ceil(c)) + half
+    return max(lo, first), min(hi, t - 1)
+
+
 @numba.njit(cache=True)
 def track_direct(score, delta, back, start, stop, first, period, half, inv2var):
     """
@@ -136,13 +145,7 @@ def track_direct(score, delta, back, start, stop, first, period, half, inv2var):
     of every sample is tried, ``2 half + 1`` operations a sample.
     """
     for t in range(start, stop):
-        c = t - period
-        lo = int(math.floor(c)) - half
-        hi = int(math.ceil(c)) + half
-        if lo < first:
-            lo = first
-        if hi > t - 1:
-            hi = t - 1
+        lo, hi = _window(t, period, half, first)
         best = -np.inf
         arg = -1
         for u in range(lo, hi + 1):
@@ -221,18 +224,12 @@ def track(score, delta, back, start, stop, first, period, half, inv2var):
                 cut[k + 1] = np.inf
         m = 0
         for tt in range(t, t1):
-            c = tt - period
-            wlo = int(math.floor(c)) - half
-            whi = int(math.ceil(c)) + half
-            if wlo < first:
-                wlo = first
-            if whi > tt - 1:
-                whi = tt - 1
+            wlo, whi = _window(tt, period, half, first)
             if wlo > whi or k < 0:
                 delta[tt] = score[tt]
                 back[tt] = -1
                 continue
-            xc = c - lo
+            xc = tt - period - lo
             while m < k and cut[m + 1] < xc:
                 m += 1
             u = env[m]
