@@ -422,7 +422,9 @@ class SpallEstimator:
         self._tracker = ImpactTracker(self._resampler.fs_out, self._detector.spike_kernel,
                                       ensemble)
         self._line = BallPassLine(self._resampler.fs_out)
-        self._ens: tuple[tuple, EnsembleTiming | None, float] = ((), None, math.nan)
+        # (key, timing, ball-pass line [dB], its amplitude [m/s^2]) of the last ensemble
+        self._ens: tuple[tuple, EnsembleTiming | None, float, float] = \
+            ((), None, math.nan, math.nan)
         self._ens_depth: tuple[int, float] = (-1, math.nan)   # (tracker total, depth)
         self._changes = 0                       # load or method changes (revision)
         self._peak: tuple[tuple, float] = ((), math.nan)   # (window state, impact peak)
@@ -625,10 +627,10 @@ class SpallEstimator:
             if len(widths) < MIN_DETECTION_RATE * passes:
                 flags.add(FLAG_LOW_DETECTION)
         trusted = len(widths) >= 6 and FLAG_LOW_DETECTION not in flags
-        ens, line = (None, math.nan) if trusted else self._ensemble()
+        ens, line, amplitude = (None, math.nan, math.nan) if trusted else self._ensemble()
         chain = {'chain_modes': eq.modes, 'chain_noise_gain': eq.noise_gain,
                  'sharpness': sharpness, 'snr': self._snr(ens), 'line_db': line,
-                 'line_amplitude': self._line_amplitude() if math.isfinite(line) else math.nan}
+                 'line_amplitude': amplitude}
         # most passages too short to resolve, or balls that unload the ring once a
         # ball-pass period but never strike (dual point contact): at most the lower bound
         unresolved = bool(self._recent) and \
@@ -685,22 +687,22 @@ class SpallEstimator:
             self._gate = (self._stream_end, line)
         return not self._gate[1] < LINE_GATE_DB
 
-    def _ensemble(self) -> tuple[EnsembleTiming | None, float]:
+    def _ensemble(self) -> tuple[EnsembleTiming | None, float, float]:
         """
-        Give the ensemble's timing and the ball-pass line [dB].
+        Give the ensemble's timing, the ball-pass line [dB] and its amplitude [m/s^2].
 
-        Both are recomputed every :data:`ENSEMBLE_EVERY` passages.
+        All are recomputed every :data:`ENSEMBLE_EVERY` passages.
         """
         tr = self._tracker
         if tr.count == 0 or not self._speed_hz > 0:
-            return None, math.nan
+            return None, math.nan, math.nan
         since = -math.inf
         if self.window_seconds > 0:
             since = float(tr.times()[-1]) - self.window_seconds
         key = (tr.total // ENSEMBLE_EVERY, self._speed_hz if tr.count < ENSEMBLE_EVERY else 0,
                since)
         if self._ens[0] == key:
-            return self._ens[1], self._ens[2]
+            return self._ens[1:]
         segs = tr.passages(since)
         timing = None
         if segs.shape[0] >= 2:
@@ -711,9 +713,10 @@ class SpallEstimator:
                                    noise=self._detector.noise or 0.0,
                                    scores=tr.scores(since), search=tr.window,
                                    nulls=tr.null_passages(since))
-        line = self._line.line_db(self.bearing.ball_pass_frequency_outer(self._speed_hz))
-        self._ens = (key, timing, line)
-        return timing, line
+        ball_pass = self.bearing.ball_pass_frequency_outer(self._speed_hz)
+        line = self._line.line_db(ball_pass)
+        self._ens = (key, timing, line, self._line.line_amplitude(ball_pass))
+        return self._ens[1:]
 
     def _ensemble_estimate(self, ens: EnsembleTiming, flags: set[str], chain: dict
                            ) -> Estimate:
@@ -745,12 +748,6 @@ class SpallEstimator:
         return Estimate(width, (float(min(lo, width)), float(max(hi, width))), ens.tti_ad,
                         ens.count, self.n_rejected, self.method, tuple(sorted(flags)),
                         self._impact_peak(), basis=BASIS_ENSEMBLE, **chain)
-
-    def _line_amplitude(self) -> float:
-        """Give the ball-pass line's amplitude at the current speed [m/s^2]."""
-        if not self._speed_hz > 0:
-            return math.nan
-        return self._line.line_amplitude(self.bearing.ball_pass_frequency_outer(self._speed_hz))
 
     def _destress_scale(self) -> float:
         """Give F_c / m_o at the radial load: the de-stress's scale [m/s^2]."""
