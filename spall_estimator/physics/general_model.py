@@ -98,6 +98,17 @@ def _hertz(k, d, n):
 
 
 @numba.njit(**KERNEL)
+def _ball_motion(r, rd, s, c, w):
+    """
+    Position [m] and velocity [m/s] of a ball centre: ``(x, y, vx, vy)``.
+
+    From its radius ``r`` [m], radial speed ``rd`` [m/s], the sine ``s`` and cosine ``c``
+    of its azimuth and the cage speed ``w`` [rad/s]: radial plus cage-driven tangential.
+    """
+    return r * s, -r * c, rd * s + r * w * c, -rd * c + r * w * s
+
+
+@numba.njit(**KERNEL)
 def _hybrid_force(d, dd, b, c, st, par, dt):
     """
     Hybrid contact force of one spall contact; updates its state row.
@@ -219,11 +230,7 @@ def _forces(q, v, r, rd, sn, cs, w, par, st, acc, rdd, fb, dt, log_state, sel, f
         foy0 = foy
         s = sn[b]
         c = cs[b]
-        px = r[b] * s
-        py = -r[b] * c
-        # ball velocity: radial plus cage-driven tangential
-        vx = rd[b] * s + r[b] * w * c
-        vy = -rd[b] * c + r[b] * w * s
+        px, py, vx, vy = _ball_motion(r[b], rd[b], s, c, w)
         frx = 0.0
         fry = 0.0
         # ---- inner raceway
@@ -401,7 +408,7 @@ def _log_events(b, t, tan_a, sn, cs, st, fb, old_in, prev_over, ev_kind, ev_ball
 @numba.njit(**KERNEL)
 def _in_free_flight(b, q, v, r, rd, sn, cs, w, par, st, fb, cell_dt):
     """
-    Whether ball ``b`` flies over the spall and cannot touch anything for two cells.
+    Whether ball ``b`` flies over the spall and cannot touch anything for four cells.
 
     True when it has no contact now (all its forces zero, no spall contact open) and
     every gap (inner race, both edges, floor), closing at its present rate for four
@@ -411,14 +418,9 @@ def _in_free_flight(b, q, v, r, rd, sn, cs, w, par, st, fb, cell_dt):
         return False
     if st[b, 0, 5] != 0.0 or st[b, 1, 5] != 0.0 or st[b, 2, 5] != 0.0:
         return False
-    s = sn[b]
-    c = cs[b]
     rb = par[P_RB]
     re = par[P_RE]
-    px = r[b] * s
-    py = -r[b] * c
-    vx = rd[b] * s + r[b] * w * c
-    vy = -rd[b] * c + r[b] * w * s
+    px, py, vx, vy = _ball_motion(r[b], rd[b], sn[b], cs[b], w)
     horizon = 4.0 * cell_dt
     # inner race: the gap opens with the ball's speed away from the ring
     dx = px - q[0]
