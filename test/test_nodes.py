@@ -66,6 +66,15 @@ def diagnostics_listener(node):
     return seen
 
 
+def width_listeners(node, names):
+    """Collect each bearing's ``/<name>/spall/width`` [m] into a list per name."""
+    widths = {name: [] for name in names}
+    for name, got in widths.items():
+        node.create_subscription(Float64, f'/{name}/spall/width',
+                                 lambda m, got=got: got.append(m.data), 10)
+    return widths
+
+
 def test_simulator_to_estimator_end_to_end(node, ros_env):
     widths, ttis, frames = [], [], []
     node.create_subscription(Float64, 'spall/width', lambda m: widths.append(m.data), 10)
@@ -292,10 +301,7 @@ def test_one_process_serves_several_bearings(node, ros_env, tmp_path):
     site = tmp_path / 'site.yaml'
     site.write_text('/wheel_fr/spall_estimator:\n  ros__parameters:\n'
                     '    hardware_id: front_right_hub\n    health.error_width: 0.0025\n')
-    widths = {'wheel_fl': [], 'wheel_fr': []}
-    for name, got in widths.items():
-        node.create_subscription(Float64, f'/{name}/spall/width',
-                                 lambda m, got=got: got.append(m.data), 10)
+    widths = width_listeners(node, ('wheel_fl', 'wheel_fr'))
     diag = diagnostics_listener(node)
     est = start('estimator', ros_env, '--params-file', str(site), '-p',
                 'bearings:=[wheel_fl, wheel_fr]')
@@ -446,10 +452,7 @@ def test_a_drivetrain_in_two_processes(node, ros_env, tmp_path):
     site = tmp_path / 'site.yaml'
     site.write_text('/rear/bearing_simulator:\n  ros__parameters:\n    spall.width: 0.003\n'
                     '    seed: 5\n')
-    widths = {'front': [], 'rear': []}
-    for name, got in widths.items():
-        node.create_subscription(Float64, f'/{name}/spall/width',
-                                 lambda m, got=got: got.append(m.data), 10)
+    widths = width_listeners(node, ('front', 'rear'))
     diag = diagnostics_listener(node)
     bearings = ('--params-file', str(site), '-p', 'bearings:=[front, rear]')
     est = start('estimator', ros_env, *bearings)
