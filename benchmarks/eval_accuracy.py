@@ -42,6 +42,7 @@ import itertools
 import os
 
 import numpy as np
+from scipy import signal
 from spall_estimator.detection.ensemble import EnsembleSettings
 from spall_estimator.detection.equaliser import EqualiserSettings
 from spall_estimator.estimation.estimator import SpallEstimator, timing_model
@@ -178,9 +179,33 @@ def impact_peak(flat, fs, bearing, load, speeds):
         else float(-flat.min())
 
 
+def oracle_inverse(sig, flat, fs, chain, noise_std):
+    """
+    Undo the chain's modes with the best linear inverse knowing them (Wiener, offline).
+
+    ``conj(H) S / (|H|^2 S + N)`` on the whole run: ``H`` the modes' response (known),
+    ``S`` the spectrum of the signal before the chain (known), ``N`` the white noise's.
+    What the detector then makes of it bounds what any equaliser could give it.
+    """
+    n = sig.size
+    f = np.fft.rfftfreq(n, 1.0 / fs)
+    h = np.ones(f.size, dtype=complex)
+    for mode in chain.get('modes', ()):
+        if mode.frequency < 0.5 * fs:
+            filt = ModeFilter(fs, mode)
+            h *= signal.freqz(filt.b, filt.a, worN=f, fs=fs)[1]
+    fx, pxx = signal.welch(flat, fs, nperseg=1024)
+    s_x = np.interp(f, fx, pxx) * n * fs / 2.0          # |X|^2 scale of an rfft of n samples
+    s_n = max(noise_std ** 2 * n, 1e-9 * float(s_x.max()))
+    g = np.conj(h) * s_x / (np.abs(h) ** 2 * s_x + s_n)
+    return np.fft.irfft(np.fft.rfft(sig) * g, n)
+
+
 def run_chain_case(case):
     """One run of the chain grid: clean and noisy, default method."""
     width, mass, hz, seconds, cache, fs, name, source, equalise = case
+    oracle = equalise == 'oracle'
+    equalise = bool(equalise) and not oracle
     chain = CHAINS[name]
     bearing = Bearing(inner_mass=mass)
     load = mass * bearing.gravity
@@ -204,6 +229,8 @@ def run_chain_case(case):
     rows = []
     for label in ('clean', 'noisy'):
         sig = x if label == 'clean' else x + rng.normal(0.0, 0.1 * peak, x.size)
+        if oracle:
+            sig = oracle_inverse(sig, flat, fs, chain, 0.0 if label == 'clean' else 0.1 * peak)
         e = feed(sig, equalise).estimate()
         rows.append({'chain': name, 'source': source, 'rate': fs, 'width_mm': width * 1e3,
                      'mass_kg': mass, 'shaft_hz': hz, 'noise': label,
@@ -298,13 +325,14 @@ def chain_main(args) -> None:
             [(w, 110.0, 40.0) for w in (1.5e-3, 2e-3, 3e-3, 4.5e-3)]
     else:
         grid = list(itertools.product(WIDTHS, MASSES, SPEEDS))
-    cases = [(w, m, s, args.seconds, args.cache, args.sample_rate, name, args.source,
-              not args.no_equalise)
+    mode = 'oracle' if args.oracle else not args.no_equalise
+    cases = [(w, m, s, args.seconds, args.cache, args.sample_rate, name, args.source, mode)
              for name in names for w, m, s in grid]
     rows = run_all(run_chain_case, cases, args.workers, args.csv, chunksize=4)
     print(f'chain grid, source {args.source}, {len(grid)} runs of {args.seconds:g} s per chain '
           f'at {args.sample_rate:g} Hz, method polar-exact, equaliser '
-          f'{"off" if args.no_equalise else "on"}; a below_lower_bound run scores as '
+          f'{"oracle" if args.oracle else "off" if args.no_equalise else "on"}; '
+          'a below_lower_bound run scores as '
           'in the main table; "flagged": chain_not_equalised or low_detection_rate; '
           '"unflagged >10%": runs more than 10% off with neither, nor below_lower_bound or '
           'few_passes (no estimate))')
@@ -394,6 +422,9 @@ def main() -> None:
                         help='signal source of the chain grid (default general)')
     parser.add_argument('--no-equalise', action='store_true',
                         help='chain grid without the blind equaliser (for comparison)')
+    parser.add_argument('--oracle', action='store_true',
+                        help='chain grid with the modes undone by their known Wiener inverse '
+                        'instead of the blind equaliser: the bound of what equalising gives')
     parser.add_argument('--noise-ratios', default=None, metavar='R,R,...',
                         help='run the noise grid (issue 16) at these impact-to-noise ratios '
                         '(impact peak over the white noise std), through flat or the '

@@ -71,7 +71,7 @@ def test_frame_boundaries_do_not_matter(general_2mm):
 
 
 def synthetic(t_a, t_d, period, duration, amp_a=6.0, amp_d=10.0, noise=0.0, seed=0,
-              impact_s=30e-6, smooth_impact=False):
+              impact_s=30e-6, smooth_impact=False, bounce=None):
     """
     Build a signal with the physics of Fig. 12 and nothing else.
 
@@ -79,7 +79,8 @@ def synthetic(t_a, t_d, period, duration, amp_a=6.0, amp_d=10.0, noise=0.0, seed
     wide) and a sharp negative impact peaking at t_d (a half sine, ``impact_s`` = 30 us,
     or with ``smooth_impact`` a raised cosine after a Gaussian de-stress: a broad pulse
     smooth everywhere), computed at 16 times
-    the rate and decimated with an anti-aliasing filter.
+    the rate and decimated with an anti-aliasing filter. ``bounce`` ``(delay [s], depth
+    factor [1])`` adds a second impact that long after the first.
     """
     up = 16
     fine = np.arange(int(duration * FS * up)) / (FS * up)
@@ -94,6 +95,9 @@ def synthetic(t_a, t_d, period, duration, amp_a=6.0, amp_d=10.0, noise=0.0, seed
         v = (fine - td + impact_s / 2) / impact_s
         shape = np.sin(np.pi * v) ** 2 if smooth_impact else np.sin(np.pi * v)
         x -= np.where((v > 0) & (v < 1), amp_d * shape, 0.0)
+        if bounce is not None:
+            v = v - bounce[0] / impact_s
+            x -= np.where((v > 0) & (v < 1), bounce[1] * amp_d * shape, 0.0)
     # cell averages of the fine signal, then the project's decimator (as a DAQ would)
     cells = x.reshape(-1, up // 4).mean(axis=1)
     dec = Decimator(4)
@@ -124,6 +128,37 @@ def test_analytic_fig12_signal_timing():
         found += det.process(noisy[k:k + 1024], k / FS, 20.0)[0]
     assert len(found) >= 30
     assert_allclose(np.median([p.tti_ad for p in found]), t_d - t_a, rtol=0.005)
+
+
+@pytest.mark.parametrize('share', [None, 10.0])
+def test_the_first_impact_is_d_when_noise_hides_it_behind_a_deeper_bounce(share, monkeypatch):
+    """A bounce twice as deep 250 us after the impact: D stays the first impact in noise."""
+    from spall_estimator.detection import detector
+    if share is not None:  # the control: without the look-back, the bounce is taken
+        monkeypatch.setattr(detector, 'FIRST_IMPACT_SHARE', share)
+    period = 1.0 / B.ball_pass_frequency_outer(20.0)
+    t_a, t_d = 5.0123e-3, 5.6071e-3
+    clean = synthetic(t_a, t_d, period, 0.5, bounce=(250e-6, 2.0))
+    det = EventDetector(FS, lambda hz: (0.0, 3e-3), B.ball_pass_frequency_outer)
+    found = []
+    for k in range(0, len(clean), 1024):
+        found += det.process(clean[k:k + 1024], k / FS, 20.0)[0]
+    assert_allclose(np.median([p.tti_ad for p in found]), t_d - t_a, rtol=0.005)
+    # noise whose std is a quarter of the first impact's depth: the first impact mostly
+    # stays under the detector's five-std threshold, its bounce not
+    depth = float(np.median([-p.peak_d for p in found]))
+    noisy = synthetic(t_a, t_d, period, 1.0, noise=0.25 * depth, seed=4,
+                      bounce=(250e-6, 2.0))
+    det.reset()
+    found = []
+    for k in range(0, len(noisy), 1024):
+        found += det.process(noisy[k:k + 1024], k / FS, 20.0)[0]
+    assert len(found) >= 40
+    tti = float(np.median([p.tti_ad for p in found]))
+    if share is None:
+        assert_allclose(tti, t_d - t_a, rtol=0.015)  # seeds 3-5: 0.6-1.1%
+    else:
+        assert tti > t_d - t_a + 200e-6
 
 
 def test_a_broad_reloading_is_no_impact():

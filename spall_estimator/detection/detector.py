@@ -67,6 +67,15 @@ NOT_SHARP = ('no sharp impact: the ball does not leave the raceways, or its flig
              'short to resolve (spall at the lower bound)')
 #: rejections that say the flight is unresolvable rather than that the signal is unclear
 UNRESOLVED = (MERGED, NOT_SHARP)
+#: an earlier spike between A and the impact candidate is the first impact (the candidate
+#: a deeper bounce behind it) when it is at least this share of the candidate's depth [1]:
+#: the flight before a first impact stays under 0.38 of it (general model, 0.75-4.5 mm),
+#: while the bounce 60-500 us later is often 1.3-2.2 times as deep, so in noise the first
+#: impact can miss the detection threshold that its bounce passes
+FIRST_IMPACT_SHARE = 0.45
+#: expected number of noise samples, per passage, deep enough to be taken for that
+#: earlier impact: sets its threshold in noise stds from the length of the flight [1]
+FIRST_IMPACT_FALSE = 0.02
 #: reason of a rejection where nothing rises above the noise before the impact candidate
 NO_DESTRESS = 'no de-stress above the noise before the impact'
 #: reason of a rejection where a weak de-stress is followed by no sharp impact
@@ -449,7 +458,7 @@ class EventDetector:
                 continue
             noise = blocks[b][1]
             self._last_d = i
-            passage = self._passage(i, t_min, t_max, max(noise, 1e-12))
+            passage = self._passage(i, t_min, t_max, max(noise, 1e-12), blocks[b][2])
             if isinstance(passage, Passage):
                 found.append(passage)
                 self._depths = (self._depths + [-passage.peak_d])[-32:]
@@ -460,7 +469,8 @@ class EventDetector:
         self._trim()
         return found, rejected
 
-    def _passage(self, i_d: int, t_min: float, t_max: float, noise: float):
+    def _passage(self, i_d: int, t_min: float, t_max: float, noise: float,
+                 noise_z: float = 0.0):
         fs = self.fs
         y0 = self._y0
         t_d_guess = self._t_origin + i_d / fs
@@ -468,6 +478,15 @@ class EventDetector:
             return Rejection(t_d_guess, 'not enough signal before the impact')
         pd, vd, ratio, pa, va, where, top = self._events(self._y, self._z, i_d - y0, t_min,
                                                          t_max)
+        first = self._earlier_impact(i_d - y0, pa, noise_z)
+        if first is not None and \
+                self._a_window(first + y0, t_min, t_max)[0] - self._smooth_r - _A_MARGIN >= y0:
+            events = self._events(self._y, self._z, first, t_min, t_max)
+            # the first impact is D where it times like one (sharp, A before it inside
+            # its window); otherwise the candidate stands
+            if events[2] > self.settings.impact_sharpness and events[5] == 0 and \
+                    events[3] < events[0]:
+                pd, vd, ratio, pa, va, where, top = events
         t_d = self._t_origin + (y0 + pd) / fs
         sharp = ratio > self.settings.impact_sharpness
         if top < self.settings.destress_sigma * noise * 0.7:
@@ -488,6 +507,32 @@ class EventDetector:
             return Rejection(t_d, 'A does not precede D')
         return Passage(t_a=t_a, t_d=t_d, peak_a=va, peak_d=vd, noise=noise,
                        shaft_hz=self._shaft_hz, sharpness=ratio)
+
+    def _earlier_impact(self, i_d: int, pa: float, noise_z: float) -> int | None:
+        """
+        Find a first impact in the flight between A and an impact candidate.
+
+        :param i_d: the candidate's sample (index into the high-passed record).
+        :param pa: A, timed from the candidate (samples of the record).
+        :param noise_z: the spike-filtered signal's noise std [m/s^2].
+        :returns: the earliest local minimum of the spike-filtered signal, where the
+            acceleration falls, at least :data:`FIRST_IMPACT_SHARE` of the candidate's
+            depth and deeper than the noise reaches in that flight
+            (:data:`FIRST_IMPACT_FALSE`); None if there is none.
+        """
+        z, y = self._z, self._y
+        lo = int(math.ceil(pa)) + self._spike_len
+        hi = i_d - 1
+        if hi - lo < 3 or lo < 2:
+            return None
+        depth = -float(z[i_d])
+        sigmas = statistics.NormalDist().inv_cdf(1.0 - FIRST_IMPACT_FALSE / (hi - lo))
+        need = max(FIRST_IMPACT_SHARE * depth, sigmas * noise_z)
+        seg = z[lo - 1:hi + 1]
+        mid = seg[1:-1]
+        cand = np.flatnonzero((mid <= seg[:-2]) & (mid < seg[2:]) & (-mid >= need)
+                              & (y[lo:hi] < y[lo - 2:hi - 2]))
+        return lo + int(cand[0]) if cand.size else None
 
     def _trim(self) -> None:
         if self._y0 is None or not self._shaft_hz > 0.0:
