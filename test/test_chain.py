@@ -62,6 +62,52 @@ def test_decay_fit_recovers_two_modes_exactly():
     assert_allclose([m.damping for m in found], [0.03, 0.05], rtol=0.01)
 
 
+def filter_mode(mode):
+    """Natural frequency [Hz] and damping ratio [1] of a ModeFilter's digital pole pair."""
+    a = ModeFilter(FS, mode).a
+    s = complex(np.log(next(p for p in np.roots(a) if p.imag > 0))) * FS
+    return abs(s) / (2 * math.pi), -s.real / abs(s)
+
+
+def test_decay_fit_ends_each_decay_where_the_next_excitation_begins():
+    # each passage excites a 5 kHz, 0.05 mode three times: a pulse (the de-stress), 1.2 ms
+    # later the impact, 0.3 ms after it a bounce 1.6 times as strong; a decay fitted
+    # across the next excitation grows (fitted so: 5027 Hz, damping 0.055), so each ends
+    # where the next begins
+    n = int(0.5 * FS)
+    x = np.zeros(n)
+    for k in range(300, n - 200, 700):
+        x[k - 62] += 0.8
+        x[k] -= 1.0
+        x[k + 15] -= 1.6
+    y = ModeFilter(FS, Mode(5000.0, 0.05)).process(x)
+    a = decay_ar(y, FS, ON)
+    found = resonances(a, FS, ON)
+    assert len(found) == 1
+    # the filter's own pole (bilinear, prewarped at the frequency: damping 0.0469)
+    assert_allclose((found[0][0].frequency, found[0][0].damping),
+                    filter_mode(Mode(5000.0, 0.05)), rtol=1e-3)
+
+
+def test_a_heavily_damped_housing_mode_is_identified():
+    # damping 0.2 at 3 kHz: the decay lasts about 0.3 ms, yet it is a resonance of the
+    # chain, found and cancelled (its AR peak stands far above BROAD_PEAK_DB)
+    n = int(0.5 * FS)
+    x = np.zeros(n)
+    x[300::700] = -1.0
+    y = ModeFilter(FS, Mode(3000.0, 0.2)).process(x)
+    strongest = max((m for m, _ in resonances(decay_ar(y, FS, ON), FS, ON)),
+                    key=lambda m: m.peak_db)
+    assert_allclose((strongest.frequency, strongest.damping), filter_mode(Mode(3000.0, 0.2)),
+                    rtol=1e-3)
+    eq = BlindEqualiser(FS, EqualiserSettings(enabled=True, fit_seconds=0.25))
+    out = np.concatenate([eq.process(y[k:k + 1000]) for k in range(0, n, 1000)])
+    assert eq.target == 0.0
+    # the impulses come back: each within a sample of where it was struck
+    k = np.arange(300 + 700 * 20, n - 10, 700)
+    assert np.all(np.argmin(out[k[:, None] + np.arange(-3, 4)], axis=1) == 3)
+
+
 def test_equaliser_recovers_a_known_mode_and_undoes_it():
     # an impulse train (impacts) through a 5 kHz mode of damping 0.03: the equaliser finds
     # the mode from the stream alone and its output is the impulse train again

@@ -62,9 +62,21 @@ import math
 
 import numpy as np
 import numpy.typing as npt
-from scipy import linalg, signal
+from scipy import linalg, ndimage, signal
 from spall_estimator.detection import kernels
 from spall_estimator.detection.detector import mad
+
+
+#: a pole pair at least this damped is a resonance only with a peak of BROAD_PEAK_DB [1]:
+#: the decays of a flat sensor's stream gave broad pairs (0.2-0.36) of 9-22 dB, chain
+#: modes of damping 0.2 at 2-5 kHz 20-77 dB (general model, issue 12)
+BROAD_DAMPING = 0.12
+#: least AR peak of a broad pole pair [dB]
+BROAD_PEAK_DB = 20.0
+#: window of the decay envelope that ends a fitted decay where it rises again [s]
+RISE_SECONDS = 0.25e-3
+#: rise of that envelope over its least value that marks the next excitation [1]
+RISE_FACTOR = 1.5
 
 
 @dataclass(frozen=True)
@@ -118,14 +130,14 @@ class EqualiserSettings:
     fit_highpass_hz: float = 500.0
     min_hz: float = 1500.0
     max_fraction: float = 0.4
-    max_damping: float = 0.12
+    max_damping: float = 0.25
     min_damping: float = 0.002
     min_spacing: float = 0.15
     min_peak_db: float = 8.5
     passes: int = 1
     residual_db: float = 30.0
     target_damping: float = 0.0
-    max_noise_rise: float = 2.0
+    max_noise_rise: float = 1.5
 
 
 @dataclass(frozen=True)
@@ -163,14 +175,28 @@ def decay_ar(y: npt.ArrayLike, fs: float, settings: EqualiserSettings
     tops = signal.find_peaks(mag, height=settings.peak_fraction * np.percentile(mag, 99.9),
                              distance=sep)[0]
     seg = max(int(settings.segment_seconds * fs), 3 * order)
+    # a decay ends where the next excitation begins (a bounce, the impact after a
+    # de-stress): where its envelope, the largest |y| over the next RISE_SECONDS, rises
+    # RISE_FACTOR above its least value since the decay's start; the free decay after
+    # that excitation's own peak is fitted too. A fit over the rises gave growing poles
+    # in place of the chain's (a 5 kHz mode behind a 3 mm spall: issue 12)
+    w = max(int(RISE_SECONDS * fs), 2)
+    env = ndimage.maximum_filter1d(mag, w, origin=-(w // 2))
     windows = []
     for i, p in enumerate(tops.tolist()):
         end = min(p + 3 + seg, int(tops[i + 1]) - 2 if i + 1 < tops.size else y.size)
-        s = y[p + 3:end]
-        if s.size < 3 * order:
-            continue
-        # rows [y[n - order], ..., y[n]] of this decay
-        windows.append(np.lib.stride_tricks.sliding_window_view(s, order + 1))
+        start = p + 3
+        while end - start >= 2 * order:
+            e = env[start:end]
+            rise = np.flatnonzero(e > RISE_FACTOR * np.minimum.accumulate(e))
+            stop = start + int(rise[0]) if rise.size else end
+            if stop - start >= 2 * order:
+                # rows [y[n - order], ..., y[n]] of this decay
+                windows.append(np.lib.stride_tricks.sliding_window_view(y[start:stop],
+                                                                        order + 1))
+            if not rise.size:
+                break
+            start = stop + int(np.argmax(mag[stop:stop + w])) + 3
     if len(windows) < 3:
         return None
     # least squares y[n] = -sum a_k y[n - k] through the R of a QR factorisation of the
@@ -227,7 +253,7 @@ def resonances(a: npt.ArrayLike, fs: float, settings: EqualiserSettings
         if not settings.min_damping <= zeta < settings.max_damping:
             continue
         peak = float(ar_spectrum_db(a, fs, [f_d])[0]) - median
-        if peak < settings.min_peak_db:
+        if peak < (settings.min_peak_db if zeta < BROAD_DAMPING else BROAD_PEAK_DB):
             continue
         kept.append((ChainMode(f_n, zeta, peak), complex(p)))
     # a pole pair within min_spacing of a stronger one is the model splitting that mode
@@ -346,8 +372,10 @@ class BlindEqualiser:
                 self._held.append(part)
             if self._countdown == 0:
                 self._countdown = self._n_update
-                if self._hist.size >= self._n_first:
-                    self._fit()
+                if self._hist.size >= self._n_first and not self._fit() and \
+                        self._hist.size < self._n_fit:
+                    # too few decays yet (a slow shaft): again once the history is longer
+                    self._countdown = self._n_first
                 if not self._primed:
                     self._primed = True
                     out.append(self._apply(np.concatenate(self._held)))
@@ -367,7 +395,8 @@ class BlindEqualiser:
         self._y_last = np.concatenate([self._y_last, out])[-8 * len(self.modes) - 8:]
         return out
 
-    def _fit(self) -> None:
+    def _fit(self) -> bool:
+        """Fit the chain to the history; return whether it had decays enough to fit."""
         s = self.settings
         y = signal.sosfilt(self._hp, self._hist)
         y = y[int(0.005 * self.fs):]  # the filter's start-up transient
@@ -375,12 +404,14 @@ class BlindEqualiser:
         modes: list[ChainMode] = []
         residual = 0.0
         y0 = y
+        fitted = False
         for k in range(s.passes + 1):
             if not np.any(y):
                 break
             a = decay_ar(y, self.fs, s)
             if a is None:
                 break
+            fitted = True
             found = resonances(a, self.fs, s)
             if k == s.passes or not found:
                 residual = max([m.peak_db for m, _ in found], default=0.0)
@@ -405,6 +436,7 @@ class BlindEqualiser:
         self.taps, self.den = num, den
         self._zi = np.zeros(0)  # rebuilt from the last samples by _apply
         self.fits += 1
+        return fitted
 
     def _targets(self, modes: list[ChainMode], z_t: float) -> npt.NDArray[np.float64]:
         """Denominator placing each mode's poles at damping ``z_t`` (0: none)."""
