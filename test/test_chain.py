@@ -117,7 +117,9 @@ def test_equaliser_recovers_a_known_mode_and_undoes_it():
     y = ModeFilter(FS, Mode(5000.0, 0.03)).process(x)
     eq = BlindEqualiser(FS, EqualiserSettings(enabled=True, fit_seconds=0.25))
     out = np.concatenate([eq.process(y[k:k + 1000]) for k in range(0, n, 1000)])
-    assert out.size == n
+    # every sample but the last (the Wiener stage's half length) is out, in place
+    assert out.size == n - eq.delay
+    assert_allclose(eq.delay, 1.25e-3 * FS, atol=1)
     assert len(eq.modes) >= 1
     strongest = max(eq.modes, key=lambda m: m.peak_db)
     assert_allclose(strongest.frequency, 5000.0, rtol=0.02)
@@ -126,6 +128,35 @@ def test_equaliser_recovers_a_known_mode_and_undoes_it():
     # several percent of the impact, the equalised one at a small fraction of that
     tail = np.concatenate([np.arange(k + 10, k + 50) for k in range(200 + 700 * 20, n - 60, 700)])
     assert np.abs(out[tail]).max() < 0.2 * np.abs(y[tail]).max()
+
+
+def test_in_noise_the_inverse_is_followed_by_a_wiener_gain():
+    # impacts through a 3 kHz, 0.05 mode and white noise after it (a fifth of the chain's
+    # impact peak): the full inverse raises the noise many times, so a Wiener gain
+    # follows it. The impacts come back where the chain's own zeros put them (its
+    # numerator peaks one sample after the strike), and stand four times higher over the
+    # noise than with the poles moved instead, which also delays them
+    n = int(1.0 * FS)
+    x = np.zeros(n)
+    x[200::700] = -1.0
+    chain = ModeFilter(FS, Mode(3000.0, 0.05))
+    y = chain.process(x) + np.random.default_rng(1).normal(0.0, 0.01, n)
+    at = int(np.argmax(np.abs(chain.b)))
+    hits = np.arange(200 + 700 * 30, n - 200, 700)
+    for wiener in (True, False):
+        eq = BlindEqualiser(FS, EqualiserSettings(fit_seconds=0.5, wiener=wiener))
+        out = np.concatenate([eq.process(y[k:k + 1000]) for k in range(0, n, 1000)])
+        assert_allclose(max(eq.modes, key=lambda m: m.peak_db).frequency, 3000.0, rtol=0.02)
+        assert (eq.wiener.size > 1) == wiener
+        late = np.argmin(out[hits[:, None] + np.arange(0, 6)], axis=1) - at
+        noise = 1.4826 * np.median(np.abs(out[hits[0] + 300:] - np.median(out)))
+        contrast = -float(np.median(out[hits])) / noise
+        if wiener:
+            assert np.mean(late == 0) > 0.7 and np.all(np.abs(late) <= 1)
+            assert contrast > 12.0
+        else:
+            assert np.all(late >= 2)
+            assert contrast < 6.0
 
 
 def test_equaliser_output_does_not_depend_on_frame_cuts():

@@ -23,9 +23,11 @@ exactly, its poles the chain's. The equaliser
 1. finds the impacts of the last ``fit_seconds`` of the stream (high-passed, so the
    ring's slow motion does not steer it) as the strongest peaks at least
    ``peak_separation`` apart, and fits one AR model by least squares to the decays that
-   follow them (``segment_seconds`` each, from three samples after the peak: the
-   covariance method over many segments, Prony's idea), every ``update_seconds`` (so it
-   follows a mount that changes with temperature); fitted to the whole stream instead,
+   follow them (``segment_seconds`` each, from three samples after the peak, each
+   ending where the next excitation, a bounce or the impact after a de-stress, lifts its
+   envelope: the covariance method over many segments, Prony's idea), every
+   ``update_seconds`` (so it follows a mount that changes with temperature); fitted to
+   the whole stream instead,
    the AR model also models the de-stress pulses and the ring's own motion, and its
    poles came out with two to four times the true damping (measured, issue 12);
 2. keeps the pole pairs that are resonances of the chain: lightly damped (damping ratio
@@ -39,8 +41,13 @@ exactly, its poles the chain's. The equaliser
    and its phase delay with it (timing is the ring's again);
 4. refits on the equalised stream to measure what is left (the strongest resonance peak
    remaining) and reports the noise gain of the inverse (its white-noise gain relative
-   to its gain at DC); where that inverse would more than double the stream's robust
-   spread, the poles are moved to a gentler damping instead of cancelled.
+   to its gain at DC); where that inverse would raise the stream's robust spread more
+   than ``max_noise_rise`` times (noise behind a low mode), it is followed by a Wiener
+   gain ``1 - N / S(f)``, ``S`` the stream's spectrum and ``N`` its white floor, as a
+   zero-phase FIR (:func:`wiener_fir`): each frequency weighed by its share of signal,
+   the impacts' timing untouched. Known chains undone by the exact Wiener inverse
+   (``eval_accuracy.py --oracle``) showed what this gains over moving the poles to a
+   gentler damping, which ``wiener=False`` still does.
 
 This is the "fitted modal inverse" of the chain: a full AR pre-whitening would also
 whiten the de-stress pulse and destroy the A event; minimum-entropy deconvolution
@@ -117,6 +124,10 @@ class EqualiserSettings:
         damping instead of cancelled) [1].
     :param residual_db: a resonance peak left this high after equalisation marks the
         chain as not undone [dB].
+    :param wiener: where the full inverse raises the noise more than ``max_noise_rise``,
+        keep it and follow it by a Wiener gain instead of moving the poles [bool].
+    :param wiener_seconds: length of the Wiener stage's zero-phase FIR [s]; the
+        equaliser's output lags its input by half of it.
     """
 
     enabled: bool = True
@@ -138,6 +149,8 @@ class EqualiserSettings:
     residual_db: float = 30.0
     target_damping: float = 0.0
     max_noise_rise: float = 1.5
+    wiener: bool = True
+    wiener_seconds: float = 2.5e-3
 
 
 @dataclass(frozen=True)
@@ -290,12 +303,42 @@ def noise_gain(taps: npt.ArrayLike) -> float:
     return float(math.sqrt(float(np.dot(h, h))) / max(abs(float(h.sum())), 1e-300))
 
 
+def wiener_fir(y: npt.ArrayLike, fs: float, half: int, min_hz: float
+               ) -> npt.NDArray[np.float64]:
+    """
+    Zero-phase FIR of the Wiener gain ``1 - N / S(f)`` of a stream with white noise.
+
+    ``S`` is the stream's spectrum (Welch, ``2 half`` samples a segment) and ``N`` its
+    floor, the 10th percentile of ``S`` from ``min_hz`` up to 0.4 of the rate: behind a
+    chain's modes the noise outweighs the signal there, and the gain is the same before
+    and after an exact inverse of the modes (both spectra are divided by ``|H|^2``).
+    Below ``min_hz`` (de-stress, ring motion: far above any noise) the gain is one.
+
+    :param y: high-passed acceleration [m/s^2].
+    :param fs: sample rate [Hz].
+    :param half: half length of the FIR [samples].
+    :param min_hz: lowest frequency the gain acts at [Hz].
+    :returns: ``2 half + 1`` symmetric taps (Hann-windowed), unit gain at zero frequency.
+    """
+    y = np.asarray(y, dtype=np.float64)
+    f, pxx = signal.welch(y, fs, nperseg=2 * half)
+    band = (f >= min_hz) & (f <= 0.4 * fs)
+    floor = float(np.percentile(pxx[band], 10.0)) if np.any(band) else 0.0
+    gain = np.clip(1.0 - floor / np.maximum(pxx, 1e-300), 0.0, 1.0)
+    gain[f < min_hz] = 1.0
+    w = np.fft.fftshift(np.fft.irfft(gain, 2 * half))
+    taps = np.concatenate([w, w[:1]]) * np.hanning(2 * half + 3)[1:-1]
+    return taps / taps.sum()
+
+
 class BlindEqualiser:
     """
     Streaming blind inverse of the chain's resonances (see the module docstring).
 
     The first ``fit_seconds`` of a stream are held back until the first fit, so they
-    too are equalised; after that the output follows the input sample for sample.
+    too are equalised; after that the output follows the input sample for sample,
+    ``delay`` samples behind it (the Wiener stage's half length; output sample ``k`` is
+    input sample ``k`` equalised).
     Refits happen at fixed sample counts, so the output does not depend on how the
     stream was cut into frames.
 
@@ -321,6 +364,10 @@ class BlindEqualiser:
         self.den = np.ones(1)
         #: damping ratio the modes' poles were moved to (0: cancelled) [1]
         self.target = 0.0
+        #: the Wiener stage: a symmetric FIR of ``2 delay + 1`` taps (``[1.0]``: none)
+        self.wiener = np.ones(1)
+        #: samples the output lags the input by (the Wiener stage's half length) [1]
+        self.delay = int(round(0.5 * s.wiener_seconds * self.fs)) if s.enabled else 0
         self.fits = 0
         self.reset()
 
@@ -331,6 +378,8 @@ class BlindEqualiser:
         self._x_last = np.zeros(0)     # its latest inputs and outputs
         self._y_last = np.zeros(0)
         self._held: list[npt.NDArray[np.float64]] = []
+        self._w_hist = np.zeros(2 * self.delay)   # the Wiener stage's latest inputs
+        self._skip = self.delay                   # its outputs from before the stream
         self._primed = self.fits > 0 or not self.settings.enabled
         # samples until the next fit: the first as soon as a fit's worth has arrived
         self._countdown = self._n_update if self._primed else self._n_first
@@ -353,9 +402,9 @@ class BlindEqualiser:
         Equalise the next samples.
 
         :param x: sensor acceleration [m/s^2], consecutive with the previous call.
-        :returns: equalised acceleration [m/s^2]: as many samples as given, except while
-            the first fit waits for its data (then none, and all of them once it is made);
-            disabled, the input itself.
+        :returns: equalised acceleration [m/s^2]: as many samples as given (the first
+            call ``delay`` fewer), except while the first fit waits for its data (then
+            none, and all of them once it is made); disabled, the input itself.
         """
         x = np.asarray(x, dtype=np.float64)
         if not self.settings.enabled:
@@ -393,6 +442,18 @@ class BlindEqualiser:
             out, self._zi = signal.lfilter(self.taps, self.den, x, zi=self._zi)
         self._x_last = np.concatenate([self._x_last, x])[-8 * len(self.modes) - 8:]
         self._y_last = np.concatenate([self._y_last, out])[-8 * len(self.modes) - 8:]
+        if not self.delay:
+            return out
+        # the Wiener stage (zero phase) or, without one, its delay alone
+        buf = np.concatenate([self._w_hist, out])
+        self._w_hist = buf[buf.size - 2 * self.delay:]
+        if self.wiener.size > 1:
+            out = np.convolve(buf, self.wiener, mode='valid')
+        else:
+            out = buf[self.delay:buf.size - self.delay]
+        if self._skip:
+            cut = min(self._skip, out.size)
+            out, self._skip = out[cut:], self._skip - cut
         return out
 
     def _fit(self) -> bool:
@@ -428,9 +489,15 @@ class BlindEqualiser:
         spread = mad(y0)
         num = inverse_fir(poles)
         den = np.ones(1)
+        self.wiener = np.ones(1)
         for z_t in (s.target_damping,) + tuple(z for z in _TARGETS if z > s.target_damping):
             den = self._targets(modes, z_t)
             if not modes or mad(signal.lfilter(num, den, y0)) <= s.max_noise_rise * spread:
+                break
+            if s.wiener and self.delay and z_t == s.target_damping:
+                # the full inverse, then the gain that weighs each frequency by its share
+                # of signal (the noise the inverse raised is the stream's floor)
+                self.wiener = wiener_fir(y0, self.fs, self.delay, s.min_hz)
                 break
         self.target = z_t if modes else 0.0
         self.taps, self.den = num, den
