@@ -303,15 +303,29 @@ def noise_gain(taps: npt.ArrayLike) -> float:
     return float(math.sqrt(float(np.dot(h, h))) / max(abs(float(h.sum())), 1e-300))
 
 
+#: least white-noise gain of the full inverse at which the Wiener stage is tried [1]:
+#: modes under about 4 kHz (gain 17 at 3 kHz, 40 at 2 kHz). Behind 5-8 kHz modes (gain
+#: 2-6) moving the poles gave the better widths in noise (phenomenological source:
+#: 3.7-14.6% against 9.7-15.6% mean error), behind 2-3 kHz modes the Wiener stage
+WIENER_MIN_GAIN = 10.0
+#: band whose median spectrum is taken for the white noise floor, as fractions of the
+#: sample rate [1]: above the modes the inverse raises most, below the anti-aliasing
+WIENER_FLOOR_BAND = (0.25, 0.4)
+#: the floor is subtracted this many times over [1]: where the spectrum only just
+#: exceeds it, the noise the inverse raised there outweighs what signal is left
+WIENER_OVERSUBTRACT = 2.0
+
+
 def wiener_fir(y: npt.ArrayLike, fs: float, half: int, min_hz: float
                ) -> npt.NDArray[np.float64]:
     """
     Zero-phase FIR of the Wiener gain ``1 - N / S(f)`` of a stream with white noise.
 
     ``S`` is the stream's spectrum (Welch, ``2 half`` samples a segment) and ``N`` its
-    floor, the 10th percentile of ``S`` from ``min_hz`` up to 0.4 of the rate: behind a
-    chain's modes the noise outweighs the signal there, and the gain is the same before
-    and after an exact inverse of the modes (both spectra are divided by ``|H|^2``).
+    floor, the median of ``S`` in :data:`WIENER_FLOOR_BAND` (behind a chain's modes the
+    noise outweighs the signal there), taken :data:`WIENER_OVERSUBTRACT` times; the gain
+    is the same before and after an exact inverse of the modes (both spectra are divided
+    by ``|H|^2``).
     Below ``min_hz`` (de-stress, ring motion: far above any noise) the gain is one.
 
     :param y: high-passed acceleration [m/s^2].
@@ -322,13 +336,24 @@ def wiener_fir(y: npt.ArrayLike, fs: float, half: int, min_hz: float
     """
     y = np.asarray(y, dtype=np.float64)
     f, pxx = signal.welch(y, fs, nperseg=2 * half)
-    band = (f >= min_hz) & (f <= 0.4 * fs)
-    floor = float(np.percentile(pxx[band], 10.0)) if np.any(band) else 0.0
-    gain = np.clip(1.0 - floor / np.maximum(pxx, 1e-300), 0.0, 1.0)
+    band = (f >= max(min_hz, WIENER_FLOOR_BAND[0] * fs)) & (f <= WIENER_FLOOR_BAND[1] * fs)
+    floor = float(np.median(pxx[band])) if np.any(band) else 0.0
+    gain = np.clip(1.0 - WIENER_OVERSUBTRACT * floor / np.maximum(pxx, 1e-300), 0.0, 1.0)
     gain[f < min_hz] = 1.0
     w = np.fft.fftshift(np.fft.irfft(gain, 2 * half))
     taps = np.concatenate([w, w[:1]]) * np.hanning(2 * half + 3)[1:-1]
     return taps / taps.sum()
+
+
+def _contrast(y: npt.NDArray[np.float64]) -> float:
+    """
+    Sharp contrast of a stream: its strongest steps (99.9th percentile) over their spread.
+
+    Steps (first differences), as the detector finds impacts by their sharp spike, not by
+    their height alone: a smoothing that lowers the noise lowers their spikes too.
+    """
+    d = np.diff(y)
+    return float(np.percentile(np.abs(d), 99.9)) / max(mad(d), 1e-300)
 
 
 class BlindEqualiser:
@@ -492,13 +517,20 @@ class BlindEqualiser:
         self.wiener = np.ones(1)
         for z_t in (s.target_damping,) + tuple(z for z in _TARGETS if z > s.target_damping):
             den = self._targets(modes, z_t)
-            if not modes or mad(signal.lfilter(num, den, y0)) <= s.max_noise_rise * spread:
+            if not modes:
                 break
-            if s.wiener and self.delay and z_t == s.target_damping:
-                # the full inverse, then the gain that weighs each frequency by its share
-                # of signal (the noise the inverse raised is the stream's floor)
-                self.wiener = wiener_fir(y0, self.fs, self.delay, s.min_hz)
+            out = signal.lfilter(num, den, y0)
+            if mad(out) <= s.max_noise_rise * spread:
                 break
+        if modes and z_t != s.target_damping and s.wiener and self.delay and \
+                noise_gain(num) >= WIENER_MIN_GAIN:
+            # or the full inverse followed by the gain that weighs each frequency by its
+            # share of signal, where that gives the impacts more contrast over the noise
+            # (low modes, whose inverse raises the noise most)
+            taps = wiener_fir(y0, self.fs, self.delay, s.min_hz)
+            full = np.convolve(signal.lfilter(num, [1.0], y0), taps, mode='same')
+            if _contrast(full) > _contrast(signal.lfilter(num, den, y0)):
+                self.wiener, den, z_t = taps, np.ones(1), s.target_damping
         self.target = z_t if modes else 0.0
         self.taps, self.den = num, den
         self._zi = np.zeros(0)  # rebuilt from the last samples by _apply
