@@ -75,11 +75,13 @@ from spall_estimator.detection.detector import mad
 
 
 #: a pole pair at least this damped is a resonance only with a peak of BROAD_PEAK_DB [1]:
-#: the decays of a flat sensor's stream gave broad pairs (0.2-0.36) of 9-22 dB, chain
+#: the decays of a flat sensor's stream gave broad pairs (0.2-0.36) of 9-21.5 dB, chain
 #: modes of damping 0.2 at 2-5 kHz 20-77 dB (general model, issue 12)
 BROAD_DAMPING = 0.12
-#: least AR peak of a broad pole pair [dB]
-BROAD_PEAK_DB = 20.0
+#: least AR peak of a broad pole pair [dB]: 22 keeps the flat table at 0.98% mean error
+#: (20 dB cancelled the bearing's own ring dynamics on one run: 1.02%), at the cost of
+#: the weaker 5 kHz, 0.2-damped modes (that chain 8.1% instead of 4.9%)
+BROAD_PEAK_DB = 22.0
 #: window of the decay envelope that ends a fitted decay where it rises again [s]
 RISE_SECONDS = 0.25e-3
 #: rise of that envelope over its least value that marks the next excitation [1]
