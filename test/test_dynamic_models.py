@@ -89,6 +89,25 @@ def test_paper_step_and_halving_converge(table1_2mm):
         assert_allclose(run['peak_a'], base['peak_a'], rtol=0.005)
 
 
+def test_the_general_model_at_25600_hz_stays_bounded():
+    """
+    At 25.6 kHz a cell takes two coarse steps and the multi-rate cells are off.
+
+    Their other balls drift a whole cell between kicks, too long a step there: the
+    stream diverged within 10 ms (3 mm, 110 kg, 40 rps). It is now the all-fine one.
+    """
+    bearing = Bearing(inner_mass=110.0)
+    runs = []
+    for multirate in (True, False):
+        sim = BearingSimulator(bearing, 3e-3, 40.0, 110.0 * bearing.gravity,
+                               sample_rate=25600.0)
+        sim._model.multirate = multirate
+        runs.append(sim.read(int(0.05 * 25600)))
+    assert np.all(np.isfinite(runs[0]))
+    assert np.abs(runs[0]).max() < 100.0  # m/s^2; the 51.2 kHz stream peaks at about 55
+    assert_allclose(runs[0], runs[1], rtol=0, atol=1e-9)
+
+
 @pytest.mark.parametrize('width, mass, shaft_hz', [(2e-3, 14.37, 20.0), (3e-3, 110.0, 10.0),
                                                    (1e-3, 40.0, 40.0)])
 def test_multirate_stepping_keeps_the_events(width, mass, shaft_hz):

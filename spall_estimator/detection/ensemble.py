@@ -215,7 +215,8 @@ def track(score, delta, back, start, stop, first, period, half, inv2var):
                     p = env[k]
                     fp = -delta[p] + inv2var * (p - lo) * (p - lo)
                     x = (fq - fp) / (2.0 * inv2var * (q - p))
-                    if x > cut[k]:     # cut[0] is -inf: the loop ends at k = 0
+                    # cut[0] is -inf: the loop ends at k = 0 (also for a NaN score)
+                    if x > cut[k] or k == 0:
                         break
                     k -= 1
                 k += 1
@@ -430,6 +431,8 @@ class ImpactTracker:
         raw = self._scores(self._scored, end)
         noise = 1.4826 * mad(raw[::2]) if raw.size >= 64 else 0.0
         score = raw / max(noise, 1e-300)
+        # a sample that is not a number (a broken frame) scores as noise
+        score[~np.isfinite(score)] = 0.0
         period = nominal * self.slip_factor
         n = end - b0
         grow = n - self._score.size

@@ -695,7 +695,10 @@ class GeneralModel:
     :param start_azimuth: azimuth of ball 0 at t = 0 [rad]; by default half a ball
         spacing before the spall, so that two balls straddle the load-zone centre.
     :param multirate: near the spall, step only the balls there (and their
-        neighbours) finely; False steps all of them finely (the slower reference).
+        neighbours) finely; False steps all of them finely (the slower reference). Only
+        with ``n_coarse`` 1: the other balls drift a whole cell between their kicks, and a
+        cell that needs two coarse steps (25.6 kHz output) is too long a step for them
+        (the model diverged within 10 ms).
     """
 
     def __init__(self, bearing: Bearing, shaft_hz: float, radial_load: float, width: float,
@@ -881,7 +884,7 @@ class GeneralModel:
                                   out[done:done + m], self._ev_kind, self._ev_ball,
                                   self._ev_time, self._ev_value, self._ev_count, self._fine,
                                   self.cells_run + done, self._work, self._flags,
-                                  self._index, self.multirate)
+                                  self._index, self.multirate and self.n_coarse == 1)
             done += m
         self.cells_run += int(n_cells)
         return out
