@@ -517,12 +517,13 @@ class BlindEqualiser:
         num = inverse_fir(poles)
         den = np.ones(1)
         self.wiener = np.ones(1)
+        outs = []
         for z_t in (s.target_damping,) + tuple(z for z in _TARGETS if z > s.target_damping):
             den = self._targets(modes, z_t)
             if not modes:
                 break
-            out = signal.lfilter(num, den, y0)
-            if mad(out) <= s.max_noise_rise * spread:
+            outs.append(signal.lfilter(num, den, y0))
+            if mad(outs[-1]) <= s.max_noise_rise * spread:
                 break
         if modes and z_t != s.target_damping and s.wiener and self.delay and \
                 noise_gain(num) >= WIENER_MIN_GAIN:
@@ -530,8 +531,8 @@ class BlindEqualiser:
             # share of signal, where that gives the impacts more contrast over the noise
             # (low modes, whose inverse raises the noise most)
             taps = wiener_fir(y0, self.fs, self.delay, s.min_hz)
-            full = np.convolve(signal.lfilter(num, [1.0], y0), taps, mode='same')
-            if _contrast(full) > _contrast(signal.lfilter(num, den, y0)):
+            full = outs[0] if s.target_damping == 0.0 else signal.lfilter(num, [1.0], y0)
+            if _contrast(np.convolve(full, taps, mode='same')) > _contrast(outs[-1]):
                 self.wiener, den, z_t = taps, np.ones(1), s.target_damping
         self.target = z_t if modes else 0.0
         self.taps, self.den = num, den
