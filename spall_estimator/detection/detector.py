@@ -196,6 +196,27 @@ def mad(x: npt.NDArray[np.float64]) -> float:
     return median(np.abs(x - median(x)))
 
 
+def first_spike(y: npt.NDArray[np.float64], z: npt.NDArray[np.float64], lo: int, hi: int,
+                need: float) -> int | None:
+    """
+    Find the earliest impact-like spike among samples ``lo .. hi - 1``.
+
+    :param y: high-passed acceleration [m/s^2].
+    :param z: its spike-filtered copy, on the same indices [m/s^2].
+    :param lo: first sample searched (at least 2).
+    :param hi: one past the last (at most ``len(z) - 1``).
+    :param need: least depth of the spike [m/s^2].
+    :returns: the first local minimum of ``z`` at least ``need`` deep where the
+        acceleration falls (``y[j] < y[j - 2]``: an impact strikes the ring downwards;
+        the flank of a narrow de-stress is none), or None.
+    """
+    seg = z[lo - 1:hi + 1]
+    mid = seg[1:-1]
+    cand = np.flatnonzero((mid <= seg[:-2]) & (mid < seg[2:]) & (-mid >= need)
+                          & (y[lo:hi] < y[lo - 2:hi - 2]))
+    return lo + int(cand[0]) if cand.size else None
+
+
 _LANCZOS_A = 6
 _LANCZOS_OVERSAMPLE = 32
 _LANCZOS = _lanczos_matrix(_LANCZOS_A, _LANCZOS_OVERSAMPLE)
@@ -305,6 +326,10 @@ class EventDetector:
         z = np.zeros_like(y)
         z[r:y.size - r] = kernels.highpass(y, self._spike_len)
         return self._events(y, z, i_d, t_min, t_max)
+
+    def _room_before(self, i_d: int, t_min: float, t_max: float) -> bool:
+        """Whether the record holds the A window (and its filters) before sample ``i_d``."""
+        return self._a_window(i_d, t_min, t_max)[0] - self._smooth_r - _A_MARGIN >= self._y0
 
     def _a_window(self, i_d: int, t_min: float, t_max: float) -> tuple[int, int]:
         """First and last sample where A may lie before an impact at ``i_d``."""
@@ -474,13 +499,12 @@ class EventDetector:
         fs = self.fs
         y0 = self._y0
         t_d_guess = self._t_origin + i_d / fs
-        if self._a_window(i_d, t_min, t_max)[0] - self._smooth_r - _A_MARGIN < y0:
+        if not self._room_before(i_d, t_min, t_max):
             return Rejection(t_d_guess, 'not enough signal before the impact')
         pd, vd, ratio, pa, va, where, top = self._events(self._y, self._z, i_d - y0, t_min,
                                                          t_max)
         first = self._earlier_impact(i_d - y0, pa, noise_z)
-        if first is not None and \
-                self._a_window(first + y0, t_min, t_max)[0] - self._smooth_r - _A_MARGIN >= y0:
+        if first is not None and self._room_before(first + y0, t_min, t_max):
             events = self._events(self._y, self._z, first, t_min, t_max)
             # the first impact is D where it times like one (sharp, A before it inside
             # its window); otherwise the candidate stands
@@ -520,19 +544,14 @@ class EventDetector:
             depth and deeper than the noise reaches in that flight
             (:data:`FIRST_IMPACT_FALSE`); None if there is none.
         """
-        z, y = self._z, self._y
         lo = int(math.ceil(pa)) + self._spike_len
         hi = i_d - 1
         if hi - lo < 3 or lo < 2:
             return None
-        depth = -float(z[i_d])
+        depth = -float(self._z[i_d])
         sigmas = statistics.NormalDist().inv_cdf(1.0 - FIRST_IMPACT_FALSE / (hi - lo))
-        need = max(FIRST_IMPACT_SHARE * depth, sigmas * noise_z)
-        seg = z[lo - 1:hi + 1]
-        mid = seg[1:-1]
-        cand = np.flatnonzero((mid <= seg[:-2]) & (mid < seg[2:]) & (-mid >= need)
-                              & (y[lo:hi] < y[lo - 2:hi - 2]))
-        return lo + int(cand[0]) if cand.size else None
+        return first_spike(self._y, self._z, lo, hi,
+                           max(FIRST_IMPACT_SHARE * depth, sigmas * noise_z))
 
     def _trim(self) -> None:
         if self._y0 is None or not self._shaft_hz > 0.0:

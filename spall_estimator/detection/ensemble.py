@@ -50,7 +50,7 @@ import numpy.typing as npt
 from scipy.ndimage import correlate1d
 from scipy.signal import oaconvolve
 
-from spall_estimator.detection.detector import mad
+from spall_estimator.detection.detector import first_spike, mad
 
 
 @dataclass(frozen=True)
@@ -618,12 +618,8 @@ def _first_impact(y: npt.NDArray[np.float64], z: npt.NDArray[np.float64], lo: in
     impact strikes the ring downwards; the flank of a narrow de-stress is no impact).
     """
     seg = z[lo:hi]
-    deepest = float(-seg.min())
-    need = max(fraction * deepest, floor)
-    mid = seg[1:-1]
-    falls = y[lo + 1:hi - 1] < y[lo - 1:hi - 3]
-    cand = np.flatnonzero((mid <= seg[:-2]) & (mid < seg[2:]) & (-mid >= need) & falls) + 1
-    return lo + int(cand[0] if cand.size else np.argmin(seg))
+    k = first_spike(y, z, lo + 1, hi - 1, max(fraction * float(-seg.min()), floor))
+    return k if k is not None else lo + int(np.argmin(seg))
 
 
 def time_ensemble(segs: npt.ArrayLike, pre: int, fs: float,
