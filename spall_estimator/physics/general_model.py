@@ -108,6 +108,20 @@ def _ball_motion(r, rd, s, c, w):
     return r * s, -r * c, rd * s + r * w * c, -rd * c + r * w * s
 
 
+@numba.njit(inline='always', **KERNEL)
+def _turn(b, th, sn, cs, angle, c, s):
+    """
+    Turn ball ``b`` by ``angle`` [rad]: its azimuth, its sine and cosine.
+
+    These are rotated by the precomputed ``c = cos(angle)`` and ``s = sin(angle)`` (no
+    trigonometry in the step).
+    """
+    th[b] += angle
+    s_new = sn[b] * c + cs[b] * s
+    cs[b] = cs[b] * c - sn[b] * s
+    sn[b] = s_new
+
+
 @numba.njit(**KERNEL)
 def _hybrid_force(d, dd, b, c, st, par, dt):
     """
@@ -547,10 +561,7 @@ def run_cells(n_cells, cell_dt, n_sub, n_coarse, t0, q, v, a, r, rd, rdd, th, sn
                     q[i] += v[i] * dt + a[i] * h2
                 for b in range(nb):
                     r[b] += rd[b] * dt + rdd[b] * h2
-                    th[b] += w * dt
-                    s_new = sn[b] * rot_c + cs[b] * rot_s
-                    cs[b] = cs[b] * rot_c - sn[b] * rot_s
-                    sn[b] = s_new
+                    _turn(b, th, sn, cs, w * dt, rot_c, rot_s)
                 for i in range(4):
                     vp[i] = v[i] + a[i] * dt
                 for b in range(nb):
@@ -591,10 +602,7 @@ def run_cells(n_cells, cell_dt, n_sub, n_coarse, t0, q, v, a, r, rd, rdd, th, sn
                     b = idx[j]
                     r[b] += rd[b] * dt + rdd[b] * h2
                     rdp[b] = rd[b] + rdd[b] * dt
-                    th[b] += w * dt
-                    s_new = sn[b] * rot_c + cs[b] * rot_s
-                    cs[b] = cs[b] * rot_c - sn[b] * rot_s
-                    sn[b] = s_new
+                    _turn(b, th, sn, cs, w * dt, rot_c, rot_s)
                     old_in[b] = fb[b, 0] + fb[b, 1]
                 if last:
                     # the other balls drift the whole cell between their kicks
@@ -602,10 +610,7 @@ def run_cells(n_cells, cell_dt, n_sub, n_coarse, t0, q, v, a, r, rd, rdd, th, sn
                         if not fast[b]:
                             r[b] += rd[b] * cell_dt
                             rdp[b] = rd[b] + half * rdd[b]
-                            th[b] += w * cell_dt
-                            s_new = sn[b] * cell_c + cs[b] * cell_s
-                            cs[b] = cs[b] * cell_c - sn[b] * cell_s
-                            sn[b] = s_new
+                            _turn(b, th, sn, cs, w * cell_dt, cell_c, cell_s)
                 for i in range(4):
                     vp[i] = v[i] + a_fast[i] * dt
                     if last:
