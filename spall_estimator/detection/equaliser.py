@@ -43,7 +43,7 @@ exactly, its poles the chain's. The equaliser
    remaining) and reports the noise gain of the inverse (its white-noise gain relative
    to its gain at DC); where that inverse would raise the stream's robust spread more
    than ``max_noise_rise`` times (noise behind a low mode), it is followed by a Wiener
-   gain ``1 - N / S(f)``, ``S`` the stream's spectrum and ``N`` its white floor, as a
+   gain ``1 - 2 N / S(f)``, ``S`` the stream's spectrum and ``N`` its white floor, as a
    zero-phase FIR (:func:`wiener_fir`): each frequency weighed by its share of signal,
    the impacts' timing untouched. Known chains undone by the exact Wiener inverse
    (``eval_accuracy.py --oracle``) showed what this gains over moving the poles to a
@@ -321,7 +321,7 @@ WIENER_OVERSUBTRACT = 2.0
 def wiener_fir(y: npt.ArrayLike, fs: float, half: int, min_hz: float
                ) -> npt.NDArray[np.float64]:
     """
-    Zero-phase FIR of the Wiener gain ``1 - N / S(f)`` of a stream with white noise.
+    Zero-phase FIR of the Wiener gain ``1 - 2 N / S(f)`` of a stream with white noise.
 
     ``S`` is the stream's spectrum (Welch, ``2 half`` samples a segment) and ``N`` its
     floor, the median of ``S`` in :data:`WIENER_FLOOR_BAND` (behind a chain's modes the
