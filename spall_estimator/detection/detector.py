@@ -47,6 +47,7 @@ from __future__ import annotations
 
 from collections import deque
 from dataclasses import dataclass
+import functools
 import math
 import statistics
 from typing import Callable
@@ -210,11 +211,17 @@ def first_spike(y: npt.NDArray[np.float64], z: npt.NDArray[np.float64], lo: int,
         acceleration falls (``y[j] < y[j - 2]``: an impact strikes the ring downwards;
         the flank of a narrow de-stress is none), or None.
     """
-    seg = z[lo - 1:hi + 1]
-    mid = seg[1:-1]
-    cand = np.flatnonzero((mid <= seg[:-2]) & (mid < seg[2:]) & (-mid >= need)
-                          & (y[lo:hi] < y[lo - 2:hi - 2]))
-    return lo + int(cand[0]) if cand.size else None
+    if hi <= lo:
+        return None
+    j = kernels.first_spike(np.ascontiguousarray(y, dtype=np.float64),
+                            np.ascontiguousarray(z, dtype=np.float64), lo, hi, float(need))
+    return j if j >= 0 else None
+
+
+@functools.lru_cache(maxsize=4096)
+def _false_alarm_sigmas(n: int) -> float:
+    """Depth [noise stds] that noise reaches in ``n`` samples with :data:`FIRST_IMPACT_FALSE`."""
+    return statistics.NormalDist().inv_cdf(1.0 - FIRST_IMPACT_FALSE / n)
 
 
 _LANCZOS_A = 6
@@ -549,7 +556,7 @@ class EventDetector:
         if hi - lo < 3 or lo < 2:
             return None
         depth = -float(self._z[i_d])
-        sigmas = statistics.NormalDist().inv_cdf(1.0 - FIRST_IMPACT_FALSE / (hi - lo))
+        sigmas = _false_alarm_sigmas(hi - lo)
         return first_spike(self._y, self._z, lo, hi,
                            max(FIRST_IMPACT_SHARE * depth, sigmas * noise_z))
 

@@ -116,6 +116,27 @@ def impact_and_destress(y, z, i_d, lo, hi, sharp, smooth, weights, oversample, m
 
 
 @numba.njit(cache=True)
+def first_spike(y, z, lo, hi, need):
+    """
+    Find the earliest impact-like spike among samples ``lo .. hi - 1``.
+
+    :param y: high-passed acceleration [m/s^2].
+    :param z: its spike-filtered copy, on the same indices [m/s^2].
+    :param lo: first sample searched (at least 2).
+    :param hi: one past the last (at most ``len(z) - 1``).
+    :param need: least depth of the spike [m/s^2].
+    :returns: the index of the first local minimum of ``z`` (no higher than the sample
+        before, lower than the one after) at least ``need`` deep where ``y[j] < y[j - 2]``,
+        or -1.
+    """
+    for j in range(lo, hi):
+        v = z[j]
+        if -v >= need and v <= z[j - 1] and v < z[j + 1] and y[j] < y[j - 2]:
+            return j
+    return -1
+
+
+@numba.njit(cache=True)
 def _running_mean(x, length):
     out = np.empty(x.size - length + 1)
     acc = 0.0
@@ -187,5 +208,6 @@ def compile_all() -> None:
     highpass(x, 5)
     weights = np.zeros((65, 14))
     resample(x, 0, np.ones(9), 2, 1, 4, 0, 16)
+    first_spike(x, x, 2, 100, 1.0)
     impact_and_destress(x, x, 200, 100, 190, np.ones(13) / 13.0, np.ones(9) / 9.0, weights,
                         32, 8)
