@@ -237,6 +237,7 @@ def run_chain_case(case):
                      'estimate_mm': e.width * 1e3, 'error_pct': 100.0 * (e.width / width - 1.0),
                      'n_passes': e.n_passes, 'flags': ' '.join(e.flags),
                      'modes_hz': ' '.join(f'{m.frequency:.0f}' for m in e.chain_modes),
+                     'tones_hz': ' '.join(f'{f:.0f}' for f in e.chain_tones),
                      'sharpness': e.sharpness})
     return rows
 

@@ -21,6 +21,7 @@ from numpy.testing import assert_allclose
 import pytest
 from spall_estimator.detection.equaliser import BlindEqualiser, decay_ar, resonances
 from spall_estimator.detection.equaliser import EqualiserSettings, StreamResampler
+from spall_estimator.detection.equaliser import machine_tones, remove_tones
 from spall_estimator.estimation.estimator import FLAG_CHAIN, SpallEstimator, timing_model
 from spall_estimator.physics.bearing import Bearing
 from spall_estimator.simulation.chain import Mode, ModeFilter, SpeedSchedule, Tones
@@ -128,6 +129,81 @@ def test_equaliser_recovers_a_known_mode_and_undoes_it():
     # several percent of the impact, the equalised one at a small fraction of that
     tail = np.concatenate([np.arange(k + 10, k + 50) for k in range(200 + 700 * 20, n - 60, 700)])
     assert np.abs(out[tail]).max() < 0.2 * np.abs(y[tail]).max()
+
+
+def impact_train(n, period, mode):
+    """Return unit impacts every ``period`` samples (exactly periodic) through a mode."""
+    x = np.zeros(n)
+    x[200::period] = -1.0
+    return ModeFilter(FS, mode).process(x)
+
+
+def test_machine_tones_are_told_from_the_impacts_own_lines():
+    # impacts exactly periodic at 72.0 Hz (their spectrum: lines on its harmonics only,
+    # as the general model's) through a 10 kHz mount, and a gear mesh of 37 x 20 Hz with
+    # two harmonics, 2220 Hz only 12 Hz from the 31st ball-pass harmonic: the three mesh
+    # lines are found to a hundredth of a bin, none of the impacts' lines
+    n = int(0.5 * FS)
+    fs_bin = FS / n
+    y = impact_train(n, 711, Mode(10000.0, 0.05))   # 51200 / 711 = 72.01 Hz
+    t = np.arange(n) / FS
+    mesh = (740.0, 1480.0, 2220.0)
+    for f, amp in zip(mesh, (0.02, 0.01, 0.005)):
+        y = y + amp * np.sin(2 * math.pi * f * t + 1.0)
+    found = machine_tones(y, FS, FS / 711, 20.0, 50.0, (500.0, 0.4 * FS))
+    assert_allclose(found, mesh, atol=0.01 * fs_bin)
+    # without the ball-pass frequency nothing is taken (the lines could be the impacts')
+    assert machine_tones(y, FS, None, 20.0, 50.0, (500.0, 0.4 * FS)).size == 0
+    # impacts that alternate in strength make lines half-way between the harmonics, at
+    # 36 Hz + k 72 Hz: not steady (they sound at the impacts, not between them), not taken
+    x = np.zeros(n)
+    x[200::711] = -1.0
+    x[200 + 711::1422] = -0.6
+    uneven = ModeFilter(FS, Mode(10000.0, 0.05)).process(x)
+    assert machine_tones(uneven, FS, FS / 711, 20.0, 50.0, (500.0, 0.4 * FS)).size == 0
+    # the impact train alone has no tones
+    assert machine_tones(y - sum(a * np.sin(2 * math.pi * f * t + 1.0) for f, a in
+                                 zip(mesh, (0.02, 0.01, 0.005))),
+                         FS, FS / 711, 20.0, 50.0, (500.0, 0.4 * FS)).size == 0
+
+
+def test_a_tone_is_subtracted_and_its_neighbours_kept():
+    # a tone between bins beside a line ten bins away, three times as strong (an impact
+    # harmonic): the tone goes, the neighbour stays to a hundredth of the tone (a plain
+    # least-squares fit would take 3% of the neighbour with it, by the sinc's sidelobes)
+    n = 20000
+    t = np.arange(n) / FS
+    bin_hz = FS / n
+    neighbour = 3.0 * np.cos(2 * math.pi * (1000.0 + 10 * bin_hz) * t)
+    tone = 1.0 * np.sin(2 * math.pi * (1000.0 + 0.3 * bin_hz) * t + 0.4)
+    out = remove_tones(neighbour + tone, FS, [1000.0 + 0.1 * bin_hz])
+    assert_allclose(out, neighbour, atol=1e-2)
+
+
+def test_gear_tones_do_not_fit_as_modes():
+    # the impact train through a 10 kHz mount with a gear mesh far stronger than the
+    # decays' tails, and a 24-bit DAQ's noise floor (1e-4 of the ringing's peak): the
+    # equaliser finds the mount alone and names the tones; without the tone removal the
+    # tones and the floor fit as a mode (1.8 kHz, damping 0.1, 53 dB; as the gear mesh
+    # of the general model's chain grid did: 2.1-4.3 kHz)
+    n = int(1.0 * FS)
+    y = impact_train(n, 711, Mode(10000.0, 0.05))
+    y = y + np.random.default_rng(3).normal(0.0, 1e-4 * np.abs(y).max(), n)
+    t = np.arange(n) / FS
+    for f, amp in ((740.0, 0.02), (1480.0, 0.01), (2220.0, 0.005)):
+        y = y + amp * np.sin(2 * math.pi * f * t + 1.0)
+    for tone_db, expect_tones in ((20.0, True), (0.0, False)):
+        eq = BlindEqualiser(FS, EqualiserSettings(fit_seconds=0.5, tone_db=tone_db))
+        for k in range(0, n, 1024):
+            eq.process(y[k:k + 1024], FS / 711)
+        freqs = sorted(m.frequency for m in eq.modes)
+        if expect_tones:
+            assert len(freqs) == 1
+            assert_allclose(freqs[0], filter_mode(Mode(10000.0, 0.05))[0], rtol=0.01)
+            assert_allclose(eq.tones, (740.0, 1480.0, 2220.0), atol=0.5)
+        else:
+            assert eq.tones.size == 0
+            assert any(f < 5000.0 for f in freqs)
 
 
 def test_in_noise_the_inverse_is_followed_by_a_wiener_gain():

@@ -178,6 +178,7 @@ def run(args: argparse.Namespace) -> int:
         'n_frames': frames, 'n_bad_frames': bad, 'n_gaps': feeder.gaps,
         'damage': reader.damage, 'truth': reader.truth, 'source': reader.source,
         'chain_modes_hz': [m.frequency for m in e.chain_modes],
+        'machine_tones_hz': list(e.chain_tones),
         'impact_sharpness': _num(e.sharpness),
         'snr': _num(e.snr), 'ball_pass_line_db': _num(e.line_db),
         'ball_pass_line_amplitude_m_s2': _num(e.line_amplitude), 'basis': e.basis,
@@ -230,6 +231,9 @@ def _summary(label: str, r: dict) -> None:
     if r['chain_modes_hz']:
         print('  measurement chain equalised: modes at '
               + ', '.join(f'{f:.0f}' for f in r['chain_modes_hz']) + ' Hz')
+    if r['machine_tones_hz']:
+        print('  machine tones left out of its fit: '
+              + ', '.join(f'{f:.0f}' for f in r['machine_tones_hz']) + ' Hz')
     print(f'  {r["n_passes"]} passages, {r["n_rejected"]} rejected; flags: '
           f'{", ".join(r["flags"]) or "none"}')
     if r['growth_rate_m_s'] is not None:

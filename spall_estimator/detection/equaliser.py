@@ -130,6 +130,11 @@ class EqualiserSettings:
         keep it and follow it by a Wiener gain instead of moving the poles [bool].
     :param wiener_seconds: length of the Wiener stage's zero-phase FIR [s]; the
         equaliser's output lags its input by half of it.
+    :param tone_db: machine tones (gear mesh, shaft, electrical lines) are removed from
+        the stream a fit sees: spectral lines at least this high over the median of the
+        spectrum within ``tone_background_hz`` [dB] that are not harmonics of the
+        ball-pass frequency (the impacts' own lines); 0 keeps them.
+    :param tone_background_hz: half width of the band a line is measured against [Hz].
     """
 
     enabled: bool = True
@@ -153,6 +158,8 @@ class EqualiserSettings:
     max_noise_rise: float = 1.5
     wiener: bool = True
     wiener_seconds: float = 2.5e-3
+    tone_db: float = 20.0
+    tone_background_hz: float = 50.0
 
 
 @dataclass(frozen=True)
@@ -347,6 +354,142 @@ def wiener_fir(y: npt.ArrayLike, fs: float, half: int, min_hz: float
     return taps / taps.sum()
 
 
+#: a line within this many frequency bins of a ball-pass harmonic is the impacts' own [1]
+TONE_COMB_BINS = 1.5
+#: or within this fraction of its frequency (the ball-pass frequency is known from the
+#: speed and the kinematics only to the cage's mean slip) [1]
+TONE_COMB_FRACTION = 0.003
+#: golden-section steps refining a tone's frequency (0.618 ** 16: 5e-4 of a bin) [1]
+TONE_SEARCH_STEPS = 16
+#: window of the envelope that tells the quiet samples between the impacts [s]
+TONE_QUIET_SECONDS = 1e-3
+#: a sample is quiet where that envelope is at most this many times its median [1]
+TONE_QUIET_FACTOR = 2.0
+#: a steady tone's amplitude on the quiet samples differs from that on all by at most
+#: this share of it: gear-mesh lines 0.00-0.05, lines of impacts that differ from
+#: passage to passage 0.5-900 (issue 12) [1]
+TONE_STEADY = 0.25
+
+
+def _sinusoid(y: npt.NDArray[np.float64], fs: float, f: float,
+              weights: npt.NDArray[np.float64]
+              ) -> tuple[float, npt.NDArray[np.float64]]:
+    """
+    Fit ``a cos + b sin`` at ``f`` [Hz] to ``y`` by weighted least squares.
+
+    :returns: the weighted energy left [(m/s^2)^2] and the fitted sinusoid [m/s^2].
+    """
+    phase = 2.0 * math.pi * f / fs * np.arange(y.size)
+    basis = np.column_stack([np.cos(phase), np.sin(phase)])
+    root = np.sqrt(weights)
+    coef = linalg.lstsq(basis * root[:, None], y * root, check_finite=False)[0]
+    part = basis @ coef
+    left = (y - part) * root
+    return float(np.dot(left, left)), part
+
+
+def machine_tones(y: npt.ArrayLike, fs: float, ball_pass_hz: float | None, min_db: float,
+                  background_hz: float, band: tuple[float, float]
+                  ) -> npt.NDArray[np.float64]:
+    """
+    Find steady machine tones: narrow spectral lines that are not the impacts' own.
+
+    A tone (gear mesh, shaft harmonic, electrical line) is a line one frequency bin
+    wide in the Hann-windowed spectrum of a stream; a chain's mode, damped at least
+    0.002, is broader than the band it is measured against. Two kinds of line are the
+    impacts' own and not taken: those on the harmonics of the ball-pass frequency
+    (sharp where the cage does not slip), and those that are not steady, whose
+    amplitude on the quiet samples alone (away from the impacts: where the
+    largest ``|y|`` within :data:`TONE_QUIET_SECONDS` is at most :data:`TONE_QUIET_FACTOR`
+    times its median) differs from the one on all by more than
+    :data:`TONE_STEADY` of it (impacts that differ from passage to passage make such
+    lines between the harmonics: seen on the phenomenological source).
+
+    :param y: acceleration [m/s^2], a second or less of steady speed.
+    :param fs: sample rate [Hz].
+    :param ball_pass_hz: ball-pass frequency of the outer race [Hz]; None: no tones are
+        looked for (the impacts' lines could not be told apart).
+    :param min_db: least height of a line over the median spectrum within
+        ``background_hz`` of it [dB].
+    :param background_hz: half width of that band [Hz].
+    :param band: lowest and highest frequency looked at [Hz].
+    :returns: the tones' frequencies [Hz], ascending (parabolic interpolation of the
+        log spectrum around each line's bin).
+    """
+    y = np.asarray(y, dtype=np.float64)
+    if ball_pass_hz is None or not ball_pass_hz > 0.0 or y.size < 64:
+        return np.zeros(0)
+    n = y.size
+    df = fs / n
+    y = y - y.mean()
+    hann = np.hanning(n)
+    spectrum = np.fft.rfft(y * hann)
+    power = np.abs(spectrum) ** 2
+    half = max(int(background_hz / df), 8)
+    background = ndimage.median_filter(power, 2 * half + 1, mode='nearest')
+    tops = signal.find_peaks(power, distance=3)[0]
+    lo, hi = max(int(band[0] / df), 1), min(int(band[1] / df), power.size - 2)
+    tops = tops[(tops >= lo) & (tops <= hi)]
+    tops = tops[power[tops] >= 10.0 ** (0.1 * min_db) * np.maximum(background[tops], 1e-300)]
+    if not tops.size:
+        return np.zeros(0)
+    lp = np.log(np.maximum(power, 1e-300))
+    den = lp[tops - 1] - 2.0 * lp[tops] + lp[tops + 1]
+    # the log spectrum's parabola through the line's bin and its neighbours
+    curved = den < 0.0
+    shift = np.where(curved, 0.5 * (lp[tops - 1] - lp[tops + 1]) / np.where(curved, den, -1.0),
+                     0.0)
+    freqs = (tops + shift) * df
+    k = np.round(freqs / ball_pass_hz)
+    off = np.abs(freqs - k * ball_pass_hz)
+    tones = ~((k >= 1) & (off <= np.maximum(TONE_COMB_BINS * df, TONE_COMB_FRACTION * freqs)))
+    # steady: the line's amplitude on the quiet samples (each window's spectrum at the
+    # line's bin over the window's sum) is that on all of them
+    env = ndimage.maximum_filter1d(np.abs(y), max(int(TONE_QUIET_SECONDS * fs), 1))
+    quiet = hann * (env <= TONE_QUIET_FACTOR * np.median(env))
+    whole = spectrum[tops] / hann.sum()
+    calm = np.fft.rfft(y * quiet)[tops] / max(quiet.sum(), 1e-300)
+    tones &= np.abs(calm - whole) <= TONE_STEADY * np.abs(whole)
+    return np.sort(freqs[tones])
+
+
+def remove_tones(y: npt.ArrayLike, fs: float, freqs: npt.ArrayLike
+                 ) -> npt.NDArray[np.float64]:
+    """
+    Subtract steady tones from a record, each fitted by least squares.
+
+    Each tone's frequency is refined (golden-section search within half a frequency
+    bin of the one given) to the one that leaves the least energy, then its sine and
+    cosine are fitted (weighted by a Hann window) and subtracted; neighbouring lines
+    (the impacts' harmonics, a bin or more away) are left as they were, which a notch
+    filter would not do.
+
+    :param y: acceleration [m/s^2].
+    :param fs: sample rate [Hz].
+    :param freqs: the tones [Hz], roughly (within half a bin, ``fs / len(y)``).
+    :returns: the record without them [m/s^2].
+    """
+    y = np.array(y, dtype=np.float64)
+    freqs = np.asarray(freqs, dtype=np.float64)
+    if not freqs.size or y.size < 8:
+        return y
+    bin_hz = fs / y.size
+    # weighted by a Hann window: the impacts' strong lines a few bins away would leak
+    # into a plain least-squares fit (by the sinc's sidelobes, 3% of a line 10 bins off)
+    hann = np.hanning(y.size)
+    ratio = 0.5 * (math.sqrt(5.0) - 1.0)
+    for f0 in freqs.tolist():
+        lo, hi = f0 - 0.5 * bin_hz, f0 + 0.5 * bin_hz
+        for _ in range(TONE_SEARCH_STEPS):
+            a, b = hi - ratio * (hi - lo), lo + ratio * (hi - lo)
+            if _sinusoid(y, fs, a, hann)[0] < _sinusoid(y, fs, b, hann)[0]:
+                hi = b
+            else:
+                lo = a
+        y -= _sinusoid(y, fs, 0.5 * (lo + hi), hann)[1]
+    return y
+
+
 def _contrast(y: npt.NDArray[np.float64]) -> float:
     """
     Sharp contrast of a stream: its strongest steps (99.9th percentile) over their spread.
@@ -395,6 +538,10 @@ class BlindEqualiser:
         self.wiener = np.ones(1)
         #: samples the output lags the input by (the Wiener stage's half length) [1]
         self.delay = int(round(0.5 * s.wiener_seconds * self.fs)) if s.enabled else 0
+        #: machine tones removed before the latest fit [Hz]
+        self.tones = np.zeros(0)
+        #: ball-pass frequency of the outer race last given [Hz], None if never
+        self.ball_pass_hz: float | None = None
         self.fits = 0
         self.reset()
 
@@ -424,11 +571,15 @@ class BlindEqualiser:
         """Whether no resonance is left after equalisation [bool]."""
         return self.residual_db < self.settings.residual_db
 
-    def process(self, x: npt.ArrayLike) -> npt.NDArray[np.float64]:
+    def process(self, x: npt.ArrayLike, ball_pass_hz: float | None = None
+                ) -> npt.NDArray[np.float64]:
         """
         Equalise the next samples.
 
         :param x: sensor acceleration [m/s^2], consecutive with the previous call.
+        :param ball_pass_hz: ball-pass frequency of the outer race [Hz] during them, so
+            the fits can tell machine tones from the impacts' own lines; None: the last
+            one given (no tones are removed if none ever was).
         :returns: equalised acceleration [m/s^2]: as many samples as given (the first
             call ``delay`` fewer), except while the first fit waits for its data (then
             none, and all of them once it is made); disabled, the input itself.
@@ -436,6 +587,8 @@ class BlindEqualiser:
         x = np.asarray(x, dtype=np.float64)
         if not self.settings.enabled:
             return x
+        if ball_pass_hz is not None:
+            self.ball_pass_hz = float(ball_pass_hz)
         out = []
         while x.size:
             take = min(x.size, self._countdown)
@@ -488,6 +641,14 @@ class BlindEqualiser:
         s = self.settings
         y = signal.sosfilt(self._hp, self._hist)
         y = y[int(0.005 * self.fs):]  # the filter's start-up transient
+        self.tones = np.zeros(0)
+        if s.tone_db > 0.0:
+            # steady tones fit as undamped modes and their inverse cuts the impacts'
+            # spectrum there (a 37-tooth gear mesh: issue 12); the fit sees them subtracted
+            self.tones = machine_tones(y, self.fs, self.ball_pass_hz, s.tone_db,
+                                       s.tone_background_hz,
+                                       (s.fit_highpass_hz, s.max_fraction * self.fs))
+            y = remove_tones(y, self.fs, self.tones)
         poles: list[complex] = []
         modes: list[ChainMode] = []
         residual = 0.0

@@ -308,6 +308,8 @@ class Estimate:
     :param impact_peak: median depth of the impacts' sharp part [m/s^2].
     :param chain_modes: resonances of the measurement chain the equaliser undoes.
     :param chain_noise_gain: white-noise gain of the equaliser [1].
+    :param chain_tones: machine tones (gear mesh, shaft, electrical) the equaliser's fit
+        left out [Hz].
     :param sharpness: median sharpness of the window's impacts [1].
     :param snr: impact-to-noise ratio of the stream after the equaliser: the depth of the
         ensemble's (or, before there is one, the passages' median) impact over the robust
@@ -329,6 +331,7 @@ class Estimate:
     impact_peak: float = math.nan
     chain_modes: tuple[ChainMode, ...] = ()
     chain_noise_gain: float = 1.0
+    chain_tones: tuple[float, ...] = ()
     sharpness: float = math.nan
     snr: float = math.nan
     basis: str = BASIS_PASSAGES
@@ -554,7 +557,8 @@ class SpallEstimator:
         self._stream_end = float(t0) + x.size / self.sample_rate
         if self._origin is None:
             self._origin = float(t0)
-        y = self._resampler.process(self._equaliser.process(x))
+        y = self._resampler.process(self._equaliser.process(
+            x, self.bearing.ball_pass_frequency_outer(float(shaft_hz))))
         found, rejected = self._detector.process(y, self._origin, float(shaft_hz))
         i0, fresh = self._detector.fresh
         self._found_t.extend(p.t_d for p in found)
@@ -629,6 +633,7 @@ class SpallEstimator:
         trusted = len(widths) >= 6 and FLAG_LOW_DETECTION not in flags
         ens, line, amplitude = (None, math.nan, math.nan) if trusted else self._ensemble()
         chain = {'chain_modes': eq.modes, 'chain_noise_gain': eq.noise_gain,
+                 'chain_tones': tuple(float(f) for f in eq.tones),
                  'sharpness': sharpness, 'snr': self._snr(ens), 'line_db': line,
                  'line_amplitude': amplitude}
         # most passages too short to resolve, or balls that unload the ring once a

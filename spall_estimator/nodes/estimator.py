@@ -446,6 +446,7 @@ class SpallEstimatorNode(Node):
             ('Flags', ' '.join(flags)),
             ('Radial load (N)', f"{self.cfg['radial_load']:g}"),
             ('Chain modes (Hz)', ' '.join(f'{m.frequency:.0f}' for m in e.chain_modes)),
+            ('Machine tones (Hz)', ' '.join(f'{f:.0f}' for f in e.chain_tones)),
             ('Impact sharpness', f'{e.sharpness:.2f}' if math.isfinite(e.sharpness) else ''),
             ('Impact-to-noise ratio', f'{e.snr:.3g}' if math.isfinite(e.snr) else ''),
             ('Ball-pass line (dB)', f'{e.line_db:.1f}' if math.isfinite(e.line_db) else ''),
