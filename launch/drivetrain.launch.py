@@ -16,14 +16,16 @@
 Monitor a drivetrain: one estimator process serving every bearing, optionally simulated.
 
     ros2 launch spall_estimator drivetrain.launch.py bearings:=wheel_fl,wheel_fr
-        params_file:=site.yaml simulate:=true
+        params_file:=site.yaml simulate:=true [bearings_per_simulator:=4]
 
 ``bearings`` is a comma-separated list of names; each becomes a namespace
 (``/wheel_fl/accel``, ``/wheel_fl/spall/width``, ...). The params file's ``/**``
 section applies to every bearing, a ``/<name>/spall_estimator`` section to one.
-With ``simulate:=true`` a second process simulates every bearing, publishing its
-``accel`` and ``joint_states`` (a ``/<name>/bearing_simulator`` section sets its spall):
-two processes for the whole drivetrain.
+With ``simulate:=true`` simulator processes simulate every bearing, publishing its
+``accel`` and ``joint_states`` (a ``/<name>/bearing_simulator`` section sets its spall),
+``bearings_per_simulator`` bearings to a process (a process is one Python thread, one
+core: a general-model bearing at real time takes about a fifth of one): two processes
+for a drivetrain of four, three for eight.
 """
 
 import os
@@ -42,11 +44,17 @@ def _nodes(context):
     params = LaunchConfiguration('params_file').perform(context)
     if not names:
         raise RuntimeError('bearings: give at least one name, e.g. bearings:=wheel_fl,wheel_fr')
+    per = LaunchConfiguration('bearings_per_simulator').perform(context).strip()
+    if not per.isdigit() or int(per) < 1:
+        raise RuntimeError(f'bearings_per_simulator: give a whole number of at least 1, '
+                           f'not {per!r}')
+    groups = [names[k:k + int(per)] for k in range(0, len(names), int(per))]
     actions = [Node(package='spall_estimator', executable='estimator', name='spall_estimator',
-                    parameters=[params, {'bearings': names}], output='screen'),
-               Node(package='spall_estimator', executable='simulator',
-                    name='bearing_simulator', parameters=[params, {'bearings': names}],
-                    output='screen', condition=IfCondition(LaunchConfiguration('simulate')))]
+                    parameters=[params, {'bearings': names}], output='screen')]
+    actions += [Node(package='spall_estimator', executable='simulator',
+                     name='bearing_simulator', parameters=[params, {'bearings': group}],
+                     output='screen', condition=IfCondition(LaunchConfiguration('simulate')))
+                for group in groups]
     return actions
 
 
@@ -60,6 +68,8 @@ def generate_launch_description():
                               description='ROS 2 parameter file: the bearing (/**) and '
                               'per-bearing sections (/<name>/spall_estimator)'),
         DeclareLaunchArgument('simulate', default_value='false',
-                              description='also start a simulator per bearing'),
+                              description='also simulate every bearing'),
+        DeclareLaunchArgument('bearings_per_simulator', default_value='4',
+                              description='bearings one simulator process serves [1]'),
         OpaqueFunction(function=_nodes),
     ])
