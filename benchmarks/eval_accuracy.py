@@ -336,9 +336,10 @@ def chain_main(args) -> None:
           'a below_lower_bound run scores as '
           'in the main table; "flagged": chain_not_equalised or low_detection_rate; '
           '"unflagged >10%": runs more than 10% off with neither, nor below_lower_bound or '
-          'few_passes (no estimate))')
+          'few_passes (no estimate); "wrong bound": below_lower_bound claims more than 10% '
+          'under the true width with neither flag)')
     print(f'{"chain":<18}{"noise":<7}{"mean |err| %":>13}{"max |err| %":>12}'
-          f'{"flagged":>11}{"unflagged >10%":>16}')
+          f'{"flagged":>11}{"unflagged >10%":>16}{"wrong bound":>13}')
     for label in ('clean', 'noisy'):
         allerr = []
         for name in names:
@@ -349,8 +350,10 @@ def chain_main(args) -> None:
             flagged = sum(any(f in r['flags'] for f in HONEST) for r in sel)
             bad = sum(e > 10.0 and not any(f in r['flags'] for f in HONEST + ('few_passes',))
                       and 'below_lower_bound' not in r['flags'] for e, r in zip(errs, sel))
+            wrong = sum(e > 10.0 and not any(f in r['flags'] for f in HONEST)
+                        and 'below_lower_bound' in r['flags'] for e, r in zip(errs, sel))
             print(f'{name:<18}{label:<7}{errs.mean():>13.2f}{errs.max():>12.2f}{flagged:>11}'
-                  f'{bad:>16}')
+                  f'{bad:>16}{wrong:>13}')
         print(f'{"all chains":<18}{label:<7}{np.mean(allerr):>13.2f}{np.max(allerr):>12.2f}')
 
 

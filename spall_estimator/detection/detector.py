@@ -81,6 +81,16 @@ FIRST_IMPACT_FALSE = 0.02
 NO_DESTRESS = 'no de-stress above the noise before the impact'
 #: reason of a rejection where a weak de-stress is followed by no sharp impact
 NO_IMPACT = 'no sharp impact after a weak de-stress'
+#: reason of a rejection where the record does not yet hold the candidate's A window
+NO_ROOM = 'not enough signal before the impact'
+#: reason of a rejection where the de-stress maximum is the first sample of its window
+EDGE = 'the de-stress maximum lies on the edge of the window'
+#: reason of a rejection where A, timed sub-sample, does not come before D
+A_AFTER_D = 'A does not precede D'
+#: the rejection reason of each outcome code of :func:`kernels.scan_passages`
+_REASONS = {kernels.NO_ROOM: NO_ROOM, kernels.NO_DESTRESS: NO_DESTRESS,
+            kernels.NOT_SHARP: NOT_SHARP, kernels.NO_IMPACT: NO_IMPACT,
+            kernels.MERGED: MERGED, kernels.EDGE: EDGE, kernels.A_AFTER_D: A_AFTER_D}
 
 
 @dataclass(frozen=True)
@@ -218,6 +228,12 @@ def first_spike(y: npt.NDArray[np.float64], z: npt.NDArray[np.float64], lo: int,
     return j if j >= 0 else None
 
 
+@functools.lru_cache(maxsize=16)
+def _sigma_table(n: int) -> npt.NDArray[np.float64]:
+    """:func:`_false_alarm_sigmas` of ``0 .. n - 1`` samples (inf for none) [1]."""
+    return np.array([math.inf] + [_false_alarm_sigmas(k) for k in range(1, n)])
+
+
 @functools.lru_cache(maxsize=4096)
 def _false_alarm_sigmas(n: int) -> float:
     """Depth [noise stds] that noise reaches in ``n`` samples with :data:`FIRST_IMPACT_FALSE`."""
@@ -333,10 +349,6 @@ class EventDetector:
         z = np.zeros_like(y)
         z[r:y.size - r] = kernels.highpass(y, self._spike_len)
         return self._events(y, z, i_d, t_min, t_max)
-
-    def _room_before(self, i_d: int, t_min: float, t_max: float) -> bool:
-        """Whether the record holds the A window (and its filters) before sample ``i_d``."""
-        return self._a_window(i_d, t_min, t_max)[0] - self._smooth_r - _A_MARGIN >= self._y0
 
     def _a_window(self, i_d: int, t_min: float, t_max: float) -> tuple[int, int]:
         """First and last sample where A may lie before an impact at ``i_d``."""
@@ -483,82 +495,39 @@ class EventDetector:
         # the impact strikes the ring downwards: its acceleration falls into D (a sharp
         # rise, the onset of a de-stress, is no impact)
         keep = (mid[cand] < -floors[which]) & (y[cand + start - y0] < y[cand + start - 2 - y0])
-        for i, b in zip((cand[keep] + start).tolist(), which[keep].tolist()):
-            if i - self._last_d < sep:
-                continue
-            if not z[i - start + 1] < -sets.impact_fraction * self._depth_median:
-                continue
-            noise = blocks[b][1]
-            self._last_d = i
-            passage = self._passage(i, t_min, t_max, max(noise, 1e-12), blocks[b][2])
-            if isinstance(passage, Passage):
-                found.append(passage)
-                self._depths = (self._depths + [-passage.peak_d])[-32:]
-                self._depth_median = statistics.median(self._depths)
+        picked = cand[keep] + start - y0   # record indices
+        blk = which[keep]
+        noise = np.array([max(b[1], 1e-12) for b in blocks])[blk]
+        noise_z = np.array([b[2] for b in blocks])[blk]
+        off_lo = int(math.ceil(t_max * fs)) + 2
+        off_hi = max(int(math.floor(t_min * fs)), 1)
+        corner = math.inf if self.corner_tti is None else float(self.corner_tti(self._shaft_hz))
+        depths = np.zeros(32)
+        depths[:len(self._depths)] = self._depths
+        (m, codes, which_c, pds, vds, ratios, pas, vas, last_d, n_depths,
+         self._depth_median) = kernels.scan_passages(
+            self._y, self._z, picked.astype(np.int64), noise, noise_z, self._last_d - y0,
+            sep, depths, len(self._depths), self._depth_median, sets.impact_fraction, off_lo,
+            off_hi, self._smooth_r + _A_MARGIN, self._sharp, self._smooth, _LANCZOS,
+            _LANCZOS_OVERSAMPLE, _A_MARGIN, self._spike_len, FIRST_IMPACT_SHARE,
+            _sigma_table(off_lo + _A_MARGIN + 8), sets.impact_sharpness, sets.destress_sigma,
+            sets.destress_clear_sigma, corner, self._t_origin, float(y0), fs)
+        self._last_d = int(last_d) + y0
+        self._depths = depths[:n_depths].tolist()
+        shaft_hz = self._shaft_hz
+        for k in range(m):
+            c = int(codes[k])
+            t_d = self._t_origin + (y0 + float(pds[k])) / fs
+            if c == kernels.PASSAGE:
+                found.append(Passage(t_a=self._t_origin + (y0 + float(pas[k])) / fs, t_d=t_d,
+                                     peak_a=float(vas[k]), peak_d=float(vds[k]),
+                                     noise=float(noise[which_c[k]]),
+                                     shaft_hz=shaft_hz, sharpness=float(ratios[k])))
             else:
-                rejected.append(passage)
+                rejected.append(Rejection(t_d, _REASONS[c]))
         self._done = end
         self._trim()
         return found, rejected
-
-    def _passage(self, i_d: int, t_min: float, t_max: float, noise: float,
-                 noise_z: float = 0.0):
-        fs = self.fs
-        y0 = self._y0
-        t_d_guess = self._t_origin + i_d / fs
-        if not self._room_before(i_d, t_min, t_max):
-            return Rejection(t_d_guess, 'not enough signal before the impact')
-        pd, vd, ratio, pa, va, where, top = self._events(self._y, self._z, i_d - y0, t_min,
-                                                         t_max)
-        first = self._earlier_impact(i_d - y0, pa, noise_z)
-        if first is not None and self._room_before(first + y0, t_min, t_max):
-            events = self._events(self._y, self._z, first, t_min, t_max)
-            # the first impact is D where it times like one (sharp, A before it inside
-            # its window); otherwise the candidate stands
-            if events[2] > self.settings.impact_sharpness and events[5] == 0 and \
-                    events[3] < events[0]:
-                pd, vd, ratio, pa, va, where, top = events
-        t_d = self._t_origin + (y0 + pd) / fs
-        sharp = ratio > self.settings.impact_sharpness
-        if top < self.settings.destress_sigma * noise * 0.7:
-            return Rejection(t_d, NO_DESTRESS)
-        # a passage is unresolvable (rather than unclear) only after a clear de-stress
-        clear = top >= self.settings.destress_clear_sigma * noise
-        t_a = self._t_origin + (y0 + pa) / fs
-        if not sharp and (self.corner_tti is None
-                          or t_d - t_a <= self.corner_tti(self._shaft_hz)):
-            # the corner of the re-loading, close enough after A to be one; later, a spike
-            # this broad is the impact seen through a resonant sensor
-            return Rejection(t_d, NOT_SHARP if clear else NO_IMPACT)
-        if where == 2:
-            return Rejection(t_d, MERGED if clear else NO_IMPACT)
-        if where == 1:
-            return Rejection(t_d, 'the de-stress maximum lies on the edge of the window')
-        if not t_a < t_d:
-            return Rejection(t_d, 'A does not precede D')
-        return Passage(t_a=t_a, t_d=t_d, peak_a=va, peak_d=vd, noise=noise,
-                       shaft_hz=self._shaft_hz, sharpness=ratio)
-
-    def _earlier_impact(self, i_d: int, pa: float, noise_z: float) -> int | None:
-        """
-        Find a first impact in the flight between A and an impact candidate.
-
-        :param i_d: the candidate's sample (index into the high-passed record).
-        :param pa: A, timed from the candidate (samples of the record).
-        :param noise_z: the spike-filtered signal's noise std [m/s^2].
-        :returns: the earliest local minimum of the spike-filtered signal, where the
-            acceleration falls, at least :data:`FIRST_IMPACT_SHARE` of the candidate's
-            depth and deeper than the noise reaches in that flight
-            (:data:`FIRST_IMPACT_FALSE`); None if there is none.
-        """
-        lo = int(math.ceil(pa)) + self._spike_len
-        hi = i_d - 1
-        if hi - lo < 3 or lo < 2:
-            return None
-        depth = -float(self._z[i_d])
-        sigmas = _false_alarm_sigmas(hi - lo)
-        return first_spike(self._y, self._z, lo, hi,
-                           max(FIRST_IMPACT_SHARE * depth, sigmas * noise_z))
 
     def _trim(self) -> None:
         if self._y0 is None or not self._shaft_hz > 0.0:

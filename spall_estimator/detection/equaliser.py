@@ -366,9 +366,11 @@ TONE_QUIET_SECONDS = 1e-3
 #: a sample is quiet where that envelope is at most this many times its median [1]
 TONE_QUIET_FACTOR = 2.0
 #: a steady tone's amplitude on the quiet samples differs from that on all by at most
-#: this share of it: gear-mesh lines 0.00-0.05, lines of impacts that differ from
-#: passage to passage 0.5-900 (issue 12) [1]
-TONE_STEADY = 0.25
+#: this share of it: gear-mesh lines 0.006-0.045 on both sources, lines of impacts that
+#: differ from passage to passage 0.15-900, lines of a 2 kHz mode's long ringing 0.08
+#: (issue 12; at 0.25 a line at 0.17 was taken at 25.6 kHz and its subtraction fitted
+#: as a 3.4 kHz mode) [1]
+TONE_STEADY = 0.1
 
 
 def _sinusoid(y: npt.NDArray[np.float64], fs: float, f: float,

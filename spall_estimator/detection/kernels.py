@@ -19,6 +19,8 @@ Pure functions of arrays and sample indices, no state: the detector keeps the st
 these do the per-passage arithmetic that would otherwise cost tens of numpy calls.
 """
 
+import math
+
 import numba
 import numpy as np
 
@@ -137,6 +139,125 @@ def first_spike(y, z, lo, hi, need):
 
 
 @numba.njit(cache=True)
+def _timed(y, z, i, off_lo, off_hi, sharp, smooth, weights, oversample, margin):
+    """Time D and A for a candidate at record index ``i``; the sharpness with them."""
+    pd, vd, narrow, pa, va, where, top = impact_and_destress(
+        y, z, i, i - off_lo, i - off_hi, sharp, smooth, weights, oversample, margin)
+    ref = z[int(np.round(pd))]
+    if ref > -1e-300:
+        ref = -1e-300
+    return pd, vd, narrow / ref, pa, va, where, top
+
+
+@numba.njit(cache=True)
+def _median(values, n):
+    """Median of ``values[:n]`` (the mean of the middle two for an even count)."""
+    s = np.sort(values[:n])
+    if n % 2:
+        return s[n // 2]
+    return (s[n // 2 - 1] + s[n // 2]) / 2.0
+
+
+#: outcome codes of :func:`scan_passages`: a passage, or why a candidate was rejected
+PASSAGE, NO_ROOM, NO_DESTRESS, NOT_SHARP, NO_IMPACT, MERGED, EDGE, A_AFTER_D = range(8)
+
+
+@numba.njit(cache=True)
+def scan_passages(y, z, cand, noise, noise_z, last_d, sep, depths, n_depths, depth_median,
+                  impact_fraction, off_lo, off_hi, room, sharp, smooth, weights, oversample,
+                  margin, spike_len, share, sigmas, impact_sharpness, destress_sigma,
+                  clear_sigma, corner, t_origin, y0, fs):
+    """
+    Decide the impact candidates of one scan, in order (the detector's inner loop).
+
+    Indices are into the record ``y`` (high-passed) and ``z`` (spike-filtered). A
+    candidate within ``sep`` of the last one taken, or shallower than
+    ``impact_fraction`` of the recent passages' median depth, is skipped; each other is
+    timed (D near it, A in its window), D moved to a first impact found earlier in the
+    flight (at least ``share`` of its depth and ``sigmas[n]`` noise stds over ``n``
+    samples), then rejected where its de-stress is under the noise, its spike not sharp
+    this soon after A, A merged into D or on its window's edge, or A not before D.
+
+    :param cand: record indices of the candidates, ascending.
+    :param noise: the high-passed signal's noise std at each [m/s^2].
+    :param noise_z: the spike-filtered signal's [m/s^2].
+    :param last_d: record index of the last candidate taken (before this scan).
+    :param depths: the recent passages' depths (32 slots) [m/s^2]; updated.
+    :param room: least record index of an A window's first sample less its filters.
+    :param corner: longest A-to-D time at which a spike that is not sharp is a re-loading
+        corner [s] (``inf``: any).
+    :returns: ``(m, code, which, pd, vd, ratio, pa, va, last_d, n_depths,
+        depth_median)``: the ``m`` candidates decided, their outcome codes, indices into
+        ``cand``, D and A (positions [samples] and values) and sharpness, then the state.
+    """
+    n = cand.size
+    code = np.empty(n, np.int64)
+    at = np.empty(n, np.int64)
+    out_pd = np.empty(n)
+    out_vd = np.empty(n)
+    out_ratio = np.empty(n)
+    out_pa = np.empty(n)
+    out_va = np.empty(n)
+    m = 0
+    for c in range(n):
+        i = cand[c]
+        if i - last_d < sep:
+            continue
+        if not z[i] < -impact_fraction * depth_median:
+            continue
+        last_d = i
+        at[m] = c
+        nz = noise[c]
+        if i - off_lo < room:
+            code[m] = NO_ROOM
+            out_pd[m] = i
+            m += 1
+            continue
+        pd, vd, ratio, pa, va, where, top = _timed(y, z, i, off_lo, off_hi, sharp, smooth,
+                                                   weights, oversample, margin)
+        lo = int(np.ceil(pa)) + spike_len
+        hi = i - 1
+        if hi - lo >= 3 and lo >= 2:
+            need = max(share * -z[i], sigmas[hi - lo] * noise_z[c])
+            first = first_spike(y, z, lo, hi, need)
+            if first >= 0 and first - off_lo >= room:
+                pd2, vd2, ratio2, pa2, va2, where2, top2 = _timed(
+                    y, z, first, off_lo, off_hi, sharp, smooth, weights, oversample, margin)
+                if ratio2 > impact_sharpness and where2 == 0 and pa2 < pd2:
+                    pd, vd, ratio, pa, va, where, top = pd2, vd2, ratio2, pa2, va2, where2, top2
+        out_pd[m] = pd
+        out_vd[m] = vd
+        out_ratio[m] = ratio
+        out_pa[m] = pa
+        out_va[m] = va
+        t_d = t_origin + (y0 + pd) / fs
+        t_a = t_origin + (y0 + pa) / fs
+        clear = top >= clear_sigma * nz
+        if top < destress_sigma * nz * 0.7:
+            code[m] = NO_DESTRESS
+        elif not ratio > impact_sharpness and t_d - t_a <= corner:
+            code[m] = NOT_SHARP if clear else NO_IMPACT
+        elif where == 2:
+            code[m] = MERGED if clear else NO_IMPACT
+        elif where == 1:
+            code[m] = EDGE
+        elif not t_a < t_d:
+            code[m] = A_AFTER_D
+        else:
+            code[m] = PASSAGE
+            if n_depths == depths.size:
+                depths[:-1] = depths[1:].copy()
+                depths[-1] = -vd
+            else:
+                depths[n_depths] = -vd
+                n_depths += 1
+            depth_median = _median(depths, n_depths)
+        m += 1
+    return (m, code[:m], at[:m], out_pd[:m], out_vd[:m], out_ratio[:m], out_pa[:m],
+            out_va[:m], last_d, n_depths, depth_median)
+
+
+@numba.njit(cache=True)
 def _running_mean(x, length):
     out = np.empty(x.size - length + 1)
     acc = 0.0
@@ -211,3 +332,7 @@ def compile_all() -> None:
     first_spike(x, x, 2, 100, 1.0)
     impact_and_destress(x, x, 200, 100, 190, np.ones(13) / 13.0, np.ones(9) / 9.0, weights,
                         32, 8)
+    scan_passages(x, x, np.zeros(0, np.int64), np.zeros(0), np.zeros(0), -10 ** 12, 10,
+                  np.zeros(32), 0, 0.0, 0.5, 60, 4, 20, np.ones(13) / 13.0, np.ones(9) / 9.0,
+                  weights, 32, 8, 5, 0.45, np.ones(64), 0.7, 3.0, 5.0, math.inf, 0.0, 0.0,
+                  51200.0)
