@@ -378,3 +378,22 @@ def test_simulate_and_estimate_through_a_housing_on_the_command_line(tmp_path):
                          capture_output=True, text=True, timeout=120)
     assert bad.returncode == 2 and 'damping ratio must lie in (0, 1]' in bad.stderr
     assert len(bad.stderr.strip().splitlines()) == 1
+
+
+def test_a_broad_housing_mode_does_not_hide_the_impact_behind_its_overshoot():
+    # a 0.2-damped 5 kHz housing (too broad for the equaliser to take) turns the
+    # de-stress into a rise and a broad dip 140 us after A, 130 us before the impact; the
+    # dip is taken first and is not sharp. It used to hide the impact (within half a
+    # ball-pass period of it): 2 mm at 40 kg, 40 rps read "at most 0.67 mm". The deepest
+    # later candidate of the flight is tried too, and the impact is found
+    bearing = Bearing(inner_mass=40.0)
+    load = 40.0 * bearing.gravity
+    x = BearingSimulator(bearing, 2e-3, 40.0, load).read(int(1.0 * FS))
+    y = ModeFilter(FS, Mode(5000.0, 0.2)).process(x)
+    est = SpallEstimator(bearing, FS, load, window_passes=10_000, equaliser=ON)
+    for k in range(0, y.size - 1023, 1024):
+        est.process(y[k:k + 1024], k / FS, 40.0)
+    e = est.estimate()
+    assert 'below_lower_bound' not in e.flags
+    assert e.n_passes > 0.9 * 144
+    assert_allclose(e.width, 2e-3, rtol=0.05)

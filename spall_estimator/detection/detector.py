@@ -207,27 +207,6 @@ def mad(x: npt.NDArray[np.float64]) -> float:
     return median(np.abs(x - median(x)))
 
 
-def first_spike(y: npt.NDArray[np.float64], z: npt.NDArray[np.float64], lo: int, hi: int,
-                need: float) -> int | None:
-    """
-    Find the earliest impact-like spike among samples ``lo .. hi - 1``.
-
-    :param y: high-passed acceleration [m/s^2].
-    :param z: its spike-filtered copy, on the same indices [m/s^2].
-    :param lo: first sample searched (at least 2).
-    :param hi: one past the last (at most ``len(z) - 1``).
-    :param need: least depth of the spike [m/s^2].
-    :returns: the first local minimum of ``z`` at least ``need`` deep where the
-        acceleration falls (``y[j] < y[j - 2]``: an impact strikes the ring downwards;
-        the flank of a narrow de-stress is none), or None.
-    """
-    if hi <= lo:
-        return None
-    j = kernels.first_spike(np.ascontiguousarray(y, dtype=np.float64),
-                            np.ascontiguousarray(z, dtype=np.float64), lo, hi, float(need))
-    return j if j >= 0 else None
-
-
 @functools.lru_cache(maxsize=16)
 def _sigma_table(n: int) -> npt.NDArray[np.float64]:
     """:func:`_false_alarm_sigmas` of ``0 .. n - 1`` samples (inf for none) [1]."""

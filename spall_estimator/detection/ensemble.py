@@ -50,7 +50,8 @@ import numpy.typing as npt
 from scipy.ndimage import correlate1d
 from scipy.signal import oaconvolve
 
-from spall_estimator.detection.detector import first_spike, mad
+from spall_estimator.detection import kernels
+from spall_estimator.detection.detector import mad
 
 
 @dataclass(frozen=True)
@@ -618,8 +619,12 @@ def _first_impact(y: npt.NDArray[np.float64], z: npt.NDArray[np.float64], lo: in
     impact strikes the ring downwards; the flank of a narrow de-stress is no impact).
     """
     seg = z[lo:hi]
-    k = first_spike(y, z, lo + 1, hi - 1, max(fraction * float(-seg.min()), floor))
-    return k if k is not None else lo + int(np.argmin(seg))
+    k = -1
+    if hi - 1 > lo + 1:
+        k = kernels.first_spike(np.ascontiguousarray(y, dtype=np.float64),
+                                np.ascontiguousarray(z, dtype=np.float64), lo + 1, hi - 1,
+                                max(fraction * float(-seg.min()), floor))
+    return k if k >= 0 else lo + int(np.argmin(seg))
 
 
 def time_ensemble(segs: npt.ArrayLike, pre: int, fs: float,

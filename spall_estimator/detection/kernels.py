@@ -199,13 +199,16 @@ def scan_passages(y, z, cand, noise, noise_z, last_d, sep, depths, n_depths, dep
     out_pa = np.empty(n)
     out_va = np.empty(n)
     m = 0
+    retry = -1      # the one candidate tried after a spike that was not sharp
     for c in range(n):
         i = cand[c]
-        if i - last_d < sep:
+        again = c == retry
+        if i - last_d < sep and not again:
             continue
         if not z[i] < -impact_fraction * depth_median:
             continue
-        last_d = i
+        if not again:
+            last_d = i
         at[m] = c
         nz = noise[c]
         if i - off_lo < room:
@@ -237,14 +240,42 @@ def scan_passages(y, z, cand, noise, noise_z, last_d, sep, depths, n_depths, dep
             code[m] = NO_DESTRESS
         elif not ratio > impact_sharpness and t_d - t_a <= corner:
             code[m] = NOT_SHARP if clear else NO_IMPACT
+            if code[m] == NOT_SHARP and not again:
+                # the corner of a re-loading, or the overshoot a broad mode gives the
+                # de-stress (a 0.2-damped 5-8 kHz housing: 85-140 us after A, 135-145
+                # us before the impact, which the half-period skip then hid): the
+                # deepest later candidate within the flight from this A, deeper than this
+                # spike, is tried too
+                limit = min(i + sep - 1, int(pa) + off_lo)
+                retry = -1
+                for c2 in range(c + 1, n):
+                    if cand[c2] > limit:
+                        break
+                    if z[cand[c2]] < z[i] and (retry < 0 or z[cand[c2]] < z[cand[retry]]):
+                        retry = c2
         elif where == 2:
             code[m] = MERGED if clear else NO_IMPACT
         elif where == 1:
             code[m] = EDGE
         elif not t_a < t_d:
             code[m] = A_AFTER_D
+        elif again and not t_d - t_a > corner:
+            # a sharp spike this soon after A where a broad one came first: noise or a
+            # bounce on the corner of a re-loading; the first spike stands
+            code[m] = NOT_SHARP
         else:
             code[m] = PASSAGE
+            if again:
+                # it replaces the spike that was not sharp, which was no impact
+                last_d = i
+                code[m - 1] = code[m]
+                at[m - 1] = at[m]
+                out_pd[m - 1] = out_pd[m]
+                out_vd[m - 1] = out_vd[m]
+                out_ratio[m - 1] = out_ratio[m]
+                out_pa[m - 1] = out_pa[m]
+                out_va[m - 1] = out_va[m]
+                m -= 1
             if n_depths == depths.size:
                 depths[:-1] = depths[1:].copy()
                 depths[-1] = -vd
@@ -252,6 +283,9 @@ def scan_passages(y, z, cand, noise, noise_z, last_d, sep, depths, n_depths, dep
                 depths[n_depths] = -vd
                 n_depths += 1
             depth_median = _median(depths, n_depths)
+        if again and code[m] != PASSAGE:
+            # rejected too: the first rejection stands for the passage
+            m -= 1
         m += 1
     return (m, code[:m], at[:m], out_pd[:m], out_vd[:m], out_ratio[:m], out_pa[:m],
             out_va[:m], last_d, n_depths, depth_median)
