@@ -209,14 +209,14 @@ def mad(x: npt.NDArray[np.float64]) -> float:
 
 @functools.lru_cache(maxsize=16)
 def _sigma_table(n: int) -> npt.NDArray[np.float64]:
-    """:func:`_false_alarm_sigmas` of ``0 .. n - 1`` samples (inf for none) [1]."""
-    return np.array([math.inf] + [_false_alarm_sigmas(k) for k in range(1, n)])
+    """
+    Give the depths [noise stds] noise reaches in ``0 .. n - 1`` samples.
 
-
-@functools.lru_cache(maxsize=4096)
-def _false_alarm_sigmas(n: int) -> float:
-    """Depth [noise stds] that noise reaches in ``n`` samples with :data:`FIRST_IMPACT_FALSE`."""
-    return statistics.NormalDist().inv_cdf(1.0 - FIRST_IMPACT_FALSE / n)
+    Each with :data:`FIRST_IMPACT_FALSE` expected false spikes; inf for no samples.
+    """
+    normal = statistics.NormalDist()
+    return np.array([math.inf] + [normal.inv_cdf(1.0 - FIRST_IMPACT_FALSE / k)
+                                  for k in range(1, n)])
 
 
 _LANCZOS_A = 6

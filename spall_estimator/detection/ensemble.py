@@ -619,11 +619,9 @@ def _first_impact(y: npt.NDArray[np.float64], z: npt.NDArray[np.float64], lo: in
     impact strikes the ring downwards; the flank of a narrow de-stress is no impact).
     """
     seg = z[lo:hi]
-    k = -1
-    if hi - 1 > lo + 1:
-        k = kernels.first_spike(np.ascontiguousarray(y, dtype=np.float64),
-                                np.ascontiguousarray(z, dtype=np.float64), lo + 1, hi - 1,
-                                max(fraction * float(-seg.min()), floor))
+    k = kernels.first_spike(np.ascontiguousarray(y, dtype=np.float64),
+                            np.ascontiguousarray(z, dtype=np.float64), lo + 1, hi - 1,
+                            max(fraction * float(-seg.min()), floor))
     return k if k >= 0 else lo + int(np.argmin(seg))
 
 
