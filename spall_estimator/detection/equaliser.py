@@ -482,12 +482,19 @@ def remove_tones(y: npt.ArrayLike, fs: float, freqs: npt.ArrayLike
     ratio = 0.5 * (math.sqrt(5.0) - 1.0)
     for f0 in freqs.tolist():
         lo, hi = f0 - 0.5 * bin_hz, f0 + 0.5 * bin_hz
-        for _ in range(TONE_SEARCH_STEPS):
-            a, b = hi - ratio * (hi - lo), lo + ratio * (hi - lo)
-            if _sinusoid(y, fs, a, hann)[0] < _sinusoid(y, fs, b, hann)[0]:
-                hi = b
+        a, b = hi - ratio * (hi - lo), lo + ratio * (hi - lo)
+        left_a, left_b = _sinusoid(y, fs, a, hann)[0], _sinusoid(y, fs, b, hann)[0]
+        for step in range(TONE_SEARCH_STEPS):
+            last = step == TONE_SEARCH_STEPS - 1
+            # each step keeps one inner point of the last (the golden ratio's property)
+            if left_a < left_b:
+                hi, b, left_b = b, a, left_a
+                a = hi - ratio * (hi - lo)
+                left_a = math.inf if last else _sinusoid(y, fs, a, hann)[0]
             else:
-                lo = a
+                lo, a, left_a = a, b, left_b
+                b = lo + ratio * (hi - lo)
+                left_b = math.inf if last else _sinusoid(y, fs, b, hann)[0]
         y -= _sinusoid(y, fs, 0.5 * (lo + hi), hann)[1]
     return y
 

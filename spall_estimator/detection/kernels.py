@@ -209,10 +209,11 @@ def scan_passages(y, z, cand, noise, noise_z, last_d, sep, depths, n_depths, dep
             continue
         if not again:
             last_d = i
-        at[m] = c
         nz = noise[c]
         if i - off_lo < room:
+            # (a retry, later than the spike it follows, always has room)
             code[m] = NO_ROOM
+            at[m] = c
             out_pd[m] = i
             m += 1
             continue
@@ -228,19 +229,14 @@ def scan_passages(y, z, cand, noise, noise_z, last_d, sep, depths, n_depths, dep
                     y, z, first, off_lo, off_hi, sharp, smooth, weights, oversample, margin)
                 if ratio2 > impact_sharpness and where2 == 0 and pa2 < pd2:
                     pd, vd, ratio, pa, va, where, top = pd2, vd2, ratio2, pa2, va2, where2, top2
-        out_pd[m] = pd
-        out_vd[m] = vd
-        out_ratio[m] = ratio
-        out_pa[m] = pa
-        out_va[m] = va
         t_d = t_origin + (y0 + pd) / fs
         t_a = t_origin + (y0 + pa) / fs
         clear = top >= clear_sigma * nz
         if top < destress_sigma * nz * 0.7:
-            code[m] = NO_DESTRESS
+            outcome = NO_DESTRESS
         elif not ratio > impact_sharpness and t_d - t_a <= corner:
-            code[m] = NOT_SHARP if clear else NO_IMPACT
-            if code[m] == NOT_SHARP and not again:
+            outcome = NOT_SHARP if clear else NO_IMPACT
+            if outcome == NOT_SHARP and not again:
                 # the corner of a re-loading, or the overshoot a broad mode gives the
                 # de-stress (a 0.2-damped 5-8 kHz housing: 85-140 us after A, 135-145
                 # us before the impact, which the half-period skip then hid): the
@@ -254,28 +250,30 @@ def scan_passages(y, z, cand, noise, noise_z, last_d, sep, depths, n_depths, dep
                     if z[cand[c2]] < z[i] and (retry < 0 or z[cand[c2]] < z[cand[retry]]):
                         retry = c2
         elif where == 2:
-            code[m] = MERGED if clear else NO_IMPACT
+            outcome = MERGED if clear else NO_IMPACT
         elif where == 1:
-            code[m] = EDGE
+            outcome = EDGE
         elif not t_a < t_d:
-            code[m] = A_AFTER_D
+            outcome = A_AFTER_D
         elif again and not t_d - t_a > corner:
             # a sharp spike this soon after A where a broad one came first: noise or a
             # bounce on the corner of a re-loading; the first spike stands
-            code[m] = NOT_SHARP
+            outcome = NOT_SHARP
         else:
-            code[m] = PASSAGE
-            if again:
-                # it replaces the spike that was not sharp, which was no impact
-                last_d = i
-                code[m - 1] = code[m]
-                at[m - 1] = at[m]
-                out_pd[m - 1] = out_pd[m]
-                out_vd[m - 1] = out_vd[m]
-                out_ratio[m - 1] = out_ratio[m]
-                out_pa[m - 1] = out_pa[m]
-                out_va[m - 1] = out_va[m]
-                m -= 1
+            outcome = PASSAGE
+        if again:
+            if outcome != PASSAGE:
+                continue        # rejected too: the first rejection stands for the passage
+            m -= 1              # it replaces the spike that was not sharp, no impact
+            last_d = i
+        code[m] = outcome
+        at[m] = c
+        out_pd[m] = pd
+        out_vd[m] = vd
+        out_ratio[m] = ratio
+        out_pa[m] = pa
+        out_va[m] = va
+        if outcome == PASSAGE:
             if n_depths == depths.size:
                 depths[:-1] = depths[1:].copy()
                 depths[-1] = -vd
@@ -283,9 +281,6 @@ def scan_passages(y, z, cand, noise, noise_z, last_d, sep, depths, n_depths, dep
                 depths[n_depths] = -vd
                 n_depths += 1
             depth_median = _median(depths, n_depths)
-        if again and code[m] != PASSAGE:
-            # rejected too: the first rejection stands for the passage
-            m -= 1
         m += 1
     return (m, code[:m], at[:m], out_pd[:m], out_vd[:m], out_ratio[:m], out_pa[:m],
             out_va[:m], last_d, n_depths, depth_median)
