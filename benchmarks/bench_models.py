@@ -17,41 +17,58 @@ Real-time factor of the two simulation models (issue 3).
 
 Table 1 bearing, 20 rps, a 2 mm spall, 51200 Hz output, the converged default step
 (fine step 0.61 us near the spall, 4.9 us elsewhere). Prints simulated seconds per
-CPU second of this process (one core) for each model and their ratio.
+CPU second of this process (one core) for each model and their ratio: the best and
+the median of ``--rounds`` rounds of ``--seconds`` each, the two models alternating,
+so that a shared machine's slow minutes show as the spread between them.
 
-Run: .venv/bin/python benchmarks/bench_models.py [--seconds S]
+Run: .venv/bin/python benchmarks/bench_models.py [--seconds S] [--rounds R]
 """
 
 import argparse
+import statistics
 import time
 
 from spall_estimator.config import load_config
 from spall_estimator.simulation.simulator import BearingSimulator
 
 
-def real_time_factor(model: str, seconds: float) -> tuple[float, float]:
+def simulator(model: str) -> BearingSimulator:
     cfg = load_config()
     sim = BearingSimulator(cfg.bearing, 2e-3, cfg.shaft_speed, cfg.radial_load, model=model)
     sim.read(4096)  # compile (or load the cache) and settle outside the timing
-    n = int(seconds * sim.sample_rate)
+    return sim
+
+
+def real_time_factor(sim: BearingSimulator, seconds: float) -> float:
+    """Simulated seconds per CPU second of ``seconds`` of stream in 1024-sample frames."""
+    n_frames = max(1, int(seconds * sim.sample_rate) // 1024)
     start = time.process_time()
-    for _ in sim.frames(1024, n // 1024):
+    for _ in sim.frames(1024, n_frames):
         pass
-    cpu = time.process_time() - start
-    return (n // 1024) * 1024 / sim.sample_rate / cpu, sim.fine_fraction
+    return n_frames * 1024 / sim.sample_rate / (time.process_time() - start)
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
-    parser.add_argument('--seconds', type=float, default=10.0,
-                        help='simulated seconds per model (default 10)')
+    parser.add_argument('--seconds', type=float, default=1.0,
+                        help='simulated seconds per model and round (default 1)')
+    parser.add_argument('--rounds', type=int, default=10,
+                        help='rounds, the models alternating (default 10)')
     args = parser.parse_args()
-    general, fine = real_time_factor('general', args.seconds)
-    reduced, _ = real_time_factor('reduced', args.seconds)
-    print(f'general model: {general:8.1f} x real time (fine steps on {100 * fine:.1f}% '
-          'of the time)')
-    print(f'reduced model: {reduced:8.1f} x real time')
-    print(f'ratio reduced/general: {reduced / general:.1f}')
+    sims = {name: simulator(name) for name in ('general', 'reduced')}
+    factors: dict[str, list[float]] = {name: [] for name in sims}
+    for _ in range(max(1, args.rounds)):
+        for name, sim in sims.items():
+            factors[name].append(real_time_factor(sim, args.seconds))
+    best = {name: max(f) for name, f in factors.items()}
+    median = {name: statistics.median(f) for name, f in factors.items()}
+    fine = sims['general'].fine_fraction
+    print(f'general model: best {best["general"]:6.1f} x, median {median["general"]:6.1f} x '
+          f'real time (fine steps on {100 * fine:.1f}% of the time)')
+    print(f'reduced model: best {best["reduced"]:6.1f} x, median {median["reduced"]:6.1f} x '
+          'real time')
+    print(f'ratio reduced/general (medians): {median["reduced"] / median["general"]:.1f}')
+    print(f'({args.rounds} rounds of {args.seconds:g} s each)')
 
 
 if __name__ == '__main__':

@@ -32,3 +32,17 @@ if [ ! -f "$stamp" ] || [ "$(cat "$stamp")" != "$want" ]; then
   ln -sf ../lib/spall_estimator/spall-estimator "$venv/bin/spall-estimator"
   echo "$want" > "$stamp"
 fi
+# compile the numerical kernels now (numba caches them beside the sources, about a minute
+# the first time, seconds after): a node's first start then does not wait for the compiler
+"$venv/bin/python" - <<'PY' || { echo "setup: compiling the numerical kernels failed" >&2; exit 1; }
+from spall_estimator.config import load_config
+from spall_estimator.estimation.estimator import SpallEstimator
+from spall_estimator.simulation.simulator import BearingSimulator
+
+cfg = load_config()
+sim = BearingSimulator(cfg.bearing, 2e-3, cfg.shaft_speed, cfg.radial_load)
+est = SpallEstimator(cfg.bearing, sim.sample_rate, cfg.radial_load)
+for frame in sim.frames(1024, 8):
+    est.process(frame.samples, frame.t0, frame.shaft_hz)
+est.estimate()
+PY

@@ -46,10 +46,13 @@ divided by the cell length), the first stage of the anti-aliasing chain.
 It is compiled with numba (cached on disk). The kernel and its helpers are
 compiled without numba's reference counting (``_nrt=False``: they allocate
 nothing; the caller hands in scratch arrays): the counting of a dozen array
-arguments per call took more time than the force evaluation itself. They
-are compiled with the fast-math flags that keep IEEE NaN and infinity
-semantics (contract, reciprocal, reassociation, approximate functions,
-no signed zeros).
+arguments per call took more time than the force evaluation itself. The
+force routine, the hybrid contact and the event log are inlined into the
+kernel (``inline='always'``): each call passed a dozen arrays as structures
+and cost more than its work (the kernel 1.3-1.5 x faster, the same events to
+1e-7; the first compilation 48 s instead of 20 s). They are compiled with
+the fast-math flags that keep IEEE NaN and infinity semantics (contract,
+reciprocal, reassociation, approximate functions, no signed zeros).
 """
 
 from __future__ import annotations
@@ -122,7 +125,7 @@ def _turn(b, th, sn, cs, angle, c, s):
     sn[b] = s_new
 
 
-@numba.njit(**KERNEL)
+@numba.njit(inline='always', **KERNEL)
 def _hybrid_force(d, dd, b, c, st, par, dt):
     """
     Hybrid contact force of one spall contact; updates its state row.
@@ -196,7 +199,7 @@ def _hybrid_force(d, dd, b, c, st, par, dt):
     return f, started
 
 
-@numba.njit(**KERNEL)
+@numba.njit(inline='always', **KERNEL)
 def _forces(q, v, r, rd, sn, cs, w, par, st, acc, rdd, fb, dt, log_state, sel, fring):
     """
     Accelerations of rings and of the selected balls; returns 0.
@@ -366,7 +369,7 @@ def _near_spall(s, c, lo, hi, cos_wide):
     return False
 
 
-@numba.njit(**KERNEL)
+@numba.njit(inline='always', **KERNEL)
 def _log_events(b, t, tan_a, sn, cs, st, fb, old_in, prev_over, ev_kind, ev_ball, ev_time,
                 ev_value, ev_count):
     """Append ball ``b``'s events of the step that ended at ``t`` [s] to the event log."""
@@ -615,15 +618,12 @@ def run_cells(n_cells, cell_dt, n_sub, n_coarse, t0, q, v, a, r, rd, rdd, th, sn
                     vp[i] = v[i] + a_fast[i] * dt
                     if last:
                         vp[i] += half * a_slow[i]
+                _forces(q, vp, r, rdp, sn, cs, w, par, st, a_new, rdd_new, fb, dt, True,
+                        every if last else fast, fring)
                 if last:
-                    _forces(q, vp, r, rdp, sn, cs, w, par, st, a_new, rdd_new, fb, dt, True,
-                            every, fring)
                     _slow_part(fring, fast, par, a_slow)
                     for i in range(4):
                         a_new[i] -= a_slow[i]
-                else:
-                    _forces(q, vp, r, rdp, sn, cs, w, par, st, a_new, rdd_new, fb, dt, True,
-                            fast, fring)
                 for i in range(4):
                     v[i] += 0.5 * (a_fast[i] + a_new[i]) * dt
                     a_fast[i] = a_new[i]
