@@ -23,8 +23,11 @@ turn) and ``/<name>/joint_states`` (20 Hz). After ``--warm-up`` seconds it measu
 bearing) and its RSS, then reads every bearing's diagnostics: frames received, dropped
 frames (seq gaps) and the width.
 
+``--noise-ratio R`` adds white noise to every stream, of std the 2 mm spall's impact peak
+over R (issue 16: a noisy machine, where the impact tracker and the ensemble run).
+
 Run: .venv/bin/python benchmarks/bench_drivetrain.py [--bearings 1,4,8] [--seconds 60]
-     [--executor events|single_threaded]
+     [--executor events|single_threaded] [--noise-ratio R]
 (it sets ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST and a domain of its own.)
 """
 
@@ -48,18 +51,33 @@ FS, FRAME = 51200.0, 1024
 WIDTHS = (0.0, 1e-3, 2e-3, 3e-3)
 
 
-def streams(n_frames: int) -> list[np.ndarray]:
+def streams(n_frames: int, noise_ratio: float = 0.0) -> tuple[list[np.ndarray], float]:
+    """Each bearing's frames and the noise std added to them [m/s^2]."""
+    from spall_estimator.estimation.estimator import SpallEstimator
     from spall_estimator.physics.bearing import Bearing
     from spall_estimator.simulation.simulator import BearingSimulator
     b = Bearing()
     out = []
     for k, width in enumerate(WIDTHS):
         sim = BearingSimulator(b, width, 20.0, b.inner_ring_weight, model='reduced', seed=k)
-        out.append(sim.read(n_frames * FRAME).reshape(n_frames, FRAME))
-    return out
+        out.append(sim.read(n_frames * FRAME))
+    std = 0.0
+    if noise_ratio > 0:
+        # the impact peak: the 2 mm stream's acceleration at its detected impacts
+        probe = SpallEstimator(b, FS, b.inner_ring_weight)
+        x = out[WIDTHS.index(2e-3)]
+        probe.process(x[:int(5 * FS)], 0.0, 20.0)
+        peak = float(np.median([np.abs(x[int(round(p.t_d * FS)) - 1:
+                                         int(round(p.t_d * FS)) + 2]).max()
+                                for p in probe.passes]))
+        std = peak / noise_ratio
+        rng = np.random.default_rng(7)
+        out = [x + rng.normal(0.0, std, x.size) for x in out]
+    return [x.reshape(n_frames, FRAME) for x in out], std
 
 
-def run(n: int, seconds: float, warm_up: float, executor: str) -> dict:
+def run(n: int, seconds: float, warm_up: float, executor: str, noise_ratio: float
+        ) -> dict:
     import rclpy
     from diagnostic_msgs.msg import DiagnosticArray
     from rclpy.qos import QoSProfile, ReliabilityPolicy
@@ -69,7 +87,7 @@ def run(n: int, seconds: float, warm_up: float, executor: str) -> dict:
 
     names = [f'b{k}' for k in range(n)]
     n_frames = int((seconds + warm_up + 5.0) * FS / FRAME)
-    data = streams(n_frames)
+    data, std = streams(n_frames, noise_ratio)
     lib = Path(sys.prefix) / 'lib' / 'spall_estimator'
     est = subprocess.Popen([str(lib / 'estimator'), '--ros-args', '--params-file',
                             str(REPO / 'config' / 'table1.yaml'), '-p',
@@ -128,13 +146,15 @@ def run(n: int, seconds: float, warm_up: float, executor: str) -> dict:
     measured['exit'] = code
     node.destroy_node()
     rclpy.try_shutdown()
+    measured['noise_std'] = std
     measured['bearings'] = []
     for k, b in enumerate(names):
         stream = diag.get(f'{b}/spall_estimator: Input stream', {})
         estimate = diag.get(f'{b}/spall_estimator: Spall estimate', {})
         measured['bearings'].append((b, WIDTHS[k % len(WIDTHS)], stream.get('Frames received'),
                                      stream.get('Dropped frames (seq gaps)'),
-                                     estimate.get('Spall width (mm)')))
+                                     estimate.get('Spall width (mm)'),
+                                     estimate.get('Estimate basis')))
     return measured
 
 
@@ -144,18 +164,22 @@ def main() -> None:
     parser.add_argument('--seconds', type=float, default=60.0, help='measured stream [s]')
     parser.add_argument('--warm-up', type=float, default=10.0, help='stream before [s]')
     parser.add_argument('--executor', choices=('events', 'single_threaded'), default='events')
+    parser.add_argument('--noise-ratio', type=float, default=0.0, metavar='R',
+                        help='white noise of std the impact peak over R (default none)')
     args = parser.parse_args()
     print(f'estimator process, 51.2 kHz, 1024-sample frames, {args.seconds:g} s measured '
           f'after {args.warm_up:g} s, executor {args.executor}')
     for n in (int(v) for v in args.bearings.split(',')):
-        m = run(n, args.seconds, args.warm_up, args.executor)
+        m = run(n, args.seconds, args.warm_up, args.executor, args.noise_ratio)
+        if m['noise_std']:
+            print(f'noise std {m["noise_std"]:.2f} m/s^2 (ratio {args.noise_ratio:g})')
         print(f'{n} bearing{"s" if n > 1 else ""}: CPU {100 * m["cpu"]:.1f}% of a core '
               f'({100 * m["cpu"] / n:.1f}% per bearing), RSS {m["rss"]:.0f} MB; publisher '
               f'{100 * m["publisher_cpu"]:.1f}%, behind by {1e3 * m["lag_s"]:.0f} ms; '
               f'SIGINT to exit {m["stop_s"]:.2f} s (code {m["exit"]})')
-        for name, width, frames, dropped, got in m['bearings']:
+        for name, width, frames, dropped, got, basis in m['bearings']:
             print(f'    {name}: simulated {width * 1e3:g} mm, frames {frames}, dropped '
-                  f'{dropped}, width {got or "none"} mm')
+                  f'{dropped}, width {got or "none"} mm ({basis or "no basis"})')
 
 
 if __name__ == '__main__':

@@ -40,7 +40,7 @@ def simulator(model: str) -> BearingSimulator:
 
 
 def real_time_factor(sim: BearingSimulator, seconds: float) -> float:
-    """Simulated seconds per CPU second of ``seconds`` of stream in 1024-sample frames."""
+    """Return simulated seconds per CPU second over ``seconds`` of stream, 1024-sample frames."""
     n_frames = max(1, int(seconds * sim.sample_rate) // 1024)
     start = time.process_time()
     for _ in sim.frames(1024, n_frames):
