@@ -290,10 +290,11 @@ def noise_main(args) -> None:
     rows = run_all(run_noise_case, cases, args.workers, args.csv)
     print(f'noise grid, source {args.source}, {len(grid)} runs of {args.seconds:g} s per chain '
           f'at {args.sample_rate:g} Hz, method polar-exact; white noise of std impact peak / '
-          'ratio. "width": runs with a width (a below_lower_bound claim scores as in the main '
-          'table); "withheld": no width (noise_unresolved, few_passes); "qualified": a width '
-          'with chain_not_equalised or low_detection_rate; "bound": widths that are a '
-          'below_lower_bound claim; "bad": a width more than 5% off with none of these flags')
+          'ratio. "width": runs with a width (a bound claim, below_lower_bound or '
+          'flight_unresolved, scores as in the main table); "withheld": no width '
+          '(noise_unresolved, few_passes); "qualified": a width with chain_not_equalised or '
+          'low_detection_rate; "bound": widths that are a bound claim; "bad": a width more '
+          'than 5% off with none of these flags')
     print(f'{"chain":<16}{"ratio":>6}{"width":>7}{"ensemble":>9}{"mean |err| %":>13}'
           f'{"<=3%":>6}{"<=5%":>6}{"max |err| %":>12}{"withheld":>9}{"qualified":>10}'
           f'{"bound":>6}{"bad":>5}{"median snr":>11}')
@@ -303,7 +304,7 @@ def noise_main(args) -> None:
             have = [r for r in sel if np.isfinite(r['estimate_mm'])]
             errs = np.array([claim_error(r) for r in have]) if have else np.zeros(0)
             qualified = [any(f in r['flags'] for f in NOISE_HONEST) for r in have]
-            bound = ['below_lower_bound' in r['flags'] for r in have]
+            bound = [is_bound(r) for r in have]
             bad = sum(e > 5.0 and not q and not b for e, q, b in zip(errs, qualified, bound))
             snr = np.nanmedian([r['snr'] for r in sel]) if sel else np.nan
             mean = f'{errs.mean():.2f}' if errs.size else '-'
@@ -333,13 +334,13 @@ def chain_main(args) -> None:
     print(f'chain grid, source {args.source}, {len(grid)} runs of {args.seconds:g} s per chain '
           f'at {args.sample_rate:g} Hz, method polar-exact, equaliser '
           f'{"oracle" if args.oracle else "off" if args.no_equalise else "on"}; '
-          'a below_lower_bound run scores as '
+          'a bound claim (below_lower_bound, flight_unresolved) scores as '
           'in the main table; "flagged": chain_not_equalised or low_detection_rate; '
-          '"unflagged >10%": runs more than 10% off with neither, nor below_lower_bound or '
-          'few_passes (no estimate); "wrong bound": below_lower_bound claims more than 10% '
-          'under the true width with neither flag)')
+          '"unflagged >10%": runs more than 10% off with neither, nor a bound claim or '
+          'few_passes (no estimate); "bounds": bound claims; "wrong bound": bound claims more '
+          'than 10% under the true width with neither flag)')
     print(f'{"chain":<18}{"noise":<7}{"mean |err| %":>13}{"max |err| %":>12}'
-          f'{"flagged":>11}{"unflagged >10%":>16}{"wrong bound":>13}')
+          f'{"flagged":>11}{"unflagged >10%":>16}{"bounds":>8}{"wrong bound":>13}')
     for label in ('clean', 'noisy'):
         allerr = []
         for name in names:
@@ -349,11 +350,12 @@ def chain_main(args) -> None:
             allerr.extend(errs.tolist())
             flagged = sum(any(f in r['flags'] for f in HONEST) for r in sel)
             bad = sum(e > 10.0 and not any(f in r['flags'] for f in HONEST + ('few_passes',))
-                      and 'below_lower_bound' not in r['flags'] for e, r in zip(errs, sel))
+                      and not is_bound(r) for e, r in zip(errs, sel))
             wrong = sum(e > 10.0 and not any(f in r['flags'] for f in HONEST)
-                        and 'below_lower_bound' in r['flags'] for e, r in zip(errs, sel))
+                        and is_bound(r) for e, r in zip(errs, sel))
+            bounds = sum(is_bound(r) for r in sel)
             print(f'{name:<18}{label:<7}{errs.mean():>13.2f}{errs.max():>12.2f}{flagged:>11}'
-                  f'{bad:>16}{wrong:>13}')
+                  f'{bad:>16}{bounds:>8}{wrong:>13}')
         print(f'{"all chains":<18}{label:<7}{np.mean(allerr):>13.2f}{np.max(allerr):>12.2f}')
 
 
@@ -400,9 +402,19 @@ def run_case(case):
     return rows
 
 
+#: flags of an estimate that is an upper limit, "at most the width given": below the lower
+#: bound (no ball flies), or flights too short to resolve (at most the corner width)
+BOUND_FLAGS = ('below_lower_bound', 'flight_unresolved')
+
+
+def is_bound(row) -> bool:
+    """Whether a run's estimate is an upper limit (one of :data:`BOUND_FLAGS`)."""
+    return any(f in row['flags'] for f in BOUND_FLAGS)
+
+
 def claim_error(row):
-    """Absolute error of a run [%]: a below-bound flag is right when the width is at most it."""
-    if 'below_lower_bound' in row['flags'] and row['width_mm'] <= row['estimate_mm']:
+    """Absolute error of a run [%]: a bound claim is right when the width is at most it."""
+    if is_bound(row) and row['width_mm'] <= row['estimate_mm']:
         return 0.0
     return abs(row['error_pct'])
 
@@ -447,7 +459,8 @@ def main() -> None:
     print(f'{len(cases)} runs of {args.seconds:g} s at {args.sample_rate:g} Hz{sensor}: widths '
           f'{WIDTHS[0] * 1e3:g}-{WIDTHS[-1] * 1e3:g} mm, inner rings {MASSES} kg, speeds '
           f'{SPEEDS} rps')
-    print('a run flagged below_lower_bound reports "at most the bound": its error is 0 when the '
+    print('a run flagged below_lower_bound or flight_unresolved reports "at most the bound": '
+          'its error is 0 when the '
           "true width is at most the bound, else the bound's; a run without an estimate "
           'counts as 100%. Last column: the bound taken as the width')
     print(f'{"method":<14}{"noise":<8}{"mean |err| %":>14}{"max |err| %":>13}'
@@ -459,7 +472,7 @@ def main() -> None:
             as_width = np.array([abs(r['error_pct']) for r in sel])
             errs = np.where(np.isfinite(errs), errs, 100.0)
             as_width = np.where(np.isfinite(as_width), as_width, 100.0)
-            flagged = sum('below_lower_bound' in r['flags'] for r in sel)
+            flagged = sum(is_bound(r) for r in sel)
             worst = sel[int(np.argmax(errs))]
             where = (f"{worst['width_mm']:g} mm {worst['mass_kg']:g} kg "
                      f"{worst['shaft_hz']:g} rps")
@@ -467,7 +480,7 @@ def main() -> None:
                   f'{flagged:>9}{where:>28}{as_width.mean():>16.2f}')
     for label in ('clean', 'noisy'):
         print(f'\npolar-exact, {label}: error % by width (rows) and inner ring / speed '
-              '(B: flagged below the lower bound)')
+              '(B: flagged below the lower bound, U: flights unresolved)')
         heads = [f'{m:g}kg/{s:g}' for m, s in itertools.product(MASSES, SPEEDS)]
         print(f'{"width":>7} ' + ' '.join(f'{h:>9}' for h in heads))
         for w in WIDTHS:
@@ -476,7 +489,8 @@ def main() -> None:
                 r = next(r for r in rows if r['method'] == 'polar-exact' and r['noise'] == label
                          and r['width_mm'] == w * 1e3 and r['mass_kg'] == m
                          and r['shaft_hz'] == s)
-                flag = 'B' if 'below_lower_bound' in r['flags'] else ' '
+                flag = 'B' if 'below_lower_bound' in r['flags'] else \
+                    'U' if 'flight_unresolved' in r['flags'] else ' '
                 vals.append(f"{r['error_pct']:>+8.2f}{flag}")
             print(f'{w * 1e3:>6.2f}  ' + ' '.join(vals))
 

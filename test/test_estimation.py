@@ -23,7 +23,7 @@ import numpy as np
 from numpy.testing import assert_allclose
 import pytest
 from spall_estimator.estimation.estimator import _segments, median_interval, SpallEstimator
-from spall_estimator.estimation.estimator import timing_model
+from spall_estimator.estimation.estimator import CORNER_WIDTH_FACTOR, timing_model
 from spall_estimator.physics import closed_form as cf
 from spall_estimator.physics.bearing import Bearing
 from spall_estimator.simulation.sensor import SensorOptions
@@ -99,7 +99,15 @@ def test_accuracy_on_the_general_model(noise_fraction, mean_bound):
 
 @pytest.mark.parametrize('hz', [10.0, 20.0])
 def test_below_the_lower_bound_is_flagged_not_guessed(hz):
-    """0.75 mm under the 110 kg ring: no ball flies (the bound is 0.91 mm)."""
+    """
+    0.75 mm under the 110 kg ring: no ball flies (the bound is 0.91 mm).
+
+    The passages' spikes are re-loading corners, so the estimate is an upper limit: the
+    widest spall whose flight is too short to tell from a corner, 1.7 times the bound
+    (``flight_unresolved``), with an interval from 0 that holds the true width. In noise
+    no spike is left, only the de-stresses once a ball-pass period: no ball strikes, at
+    most the bound itself (``below_lower_bound``).
+    """
     bearing = Bearing(inner_mass=110.0)
     load = 110.0 * 9.81
     bound = timing_model(bearing, hz, load).lower_bound
@@ -112,9 +120,36 @@ def test_below_the_lower_bound_is_flagged_not_guessed(hz):
         for k in range(0, len(y), 1024):
             est.process(y[k:k + 1024], k / FS, hz)
         e = est.estimate()
-        assert 'below_lower_bound' in e.flags, (hz, noise, e)
-        assert_allclose(e.width, bound, rtol=1e-3)
-        assert e.ci[0] <= 0.75e-3 <= e.ci[1]
+        if noise:
+            assert 'below_lower_bound' in e.flags and e.n_rejected == 0, (hz, noise, e)
+            assert_allclose(e.width, bound, rtol=1e-3)
+        else:
+            assert 'flight_unresolved' in e.flags, (hz, e)
+            assert_allclose(e.width, CORNER_WIDTH_FACTOR * bound, rtol=1e-3)
+        assert e.ci[0] <= 0.75e-3 <= e.ci[1] == e.width
+
+
+def test_a_flight_too_short_to_time_is_bounded_by_the_corner_not_the_lower_bound():
+    """
+    0.75 mm under the 40 kg ring at 40 rps: 13% over the lower bound, a 14 us flight.
+
+    The ball flies (polar-exact B to C 14 us, under a sample), so "at most the lower
+    bound" (0.67 mm) would be false; the passages cannot be told from corners, and the
+    claim is at most the corner width, which holds the true width.
+    """
+    bearing = Bearing(inner_mass=40.0)
+    load = 40.0 * bearing.gravity
+    bound = timing_model(bearing, 40.0, load).lower_bound
+    assert bound < 0.75e-3 < CORNER_WIDTH_FACTOR * bound
+    assert cf.tti_from_width(bearing, 0.75e-3, 40.0, load, 'polar-exact') < 1.0 / FS
+    x = BearingSimulator(bearing, 0.75e-3, 40.0, load).read(int(1.0 * FS))
+    est = SpallEstimator(bearing, FS, load, window_passes=100000)
+    for k in range(0, x.size - 1023, 1024):
+        est.process(x[k:k + 1024], k / FS, 40.0)
+    e = est.estimate()
+    assert 'flight_unresolved' in e.flags and 'below_lower_bound' not in e.flags
+    assert_allclose(e.width, CORNER_WIDTH_FACTOR * bound, rtol=1e-3)
+    assert e.ci[0] <= 0.75e-3 <= e.ci[1] == e.width
 
 
 def test_impact_after_a_sharp_de_stress_onset():
@@ -242,3 +277,26 @@ def test_a_load_change_rereads_the_window_like_a_fresh_start():
     assert_allclose(after.width, expected.width, rtol=1e-12)
     # a heavier load presses the ball deeper: the same times mean another width
     assert abs(after.width / before.width - 1) > 1e-3
+
+
+def test_a_frame_with_non_finite_samples_is_refused_and_changes_nothing():
+    # a NaN would stay in the equaliser's and the filters' state and poison every later
+    # frame: the frame is refused whole, before any state changes
+    x = BearingSimulator(B, 2e-3, 20.0, F).read(int(0.5 * FS))
+    clean = SpallEstimator(B, FS, F)
+    hit = SpallEstimator(B, FS, F)
+    for j, k in enumerate(range(0, x.size - 1023, 1024)):
+        frame = x[k:k + 1024]
+        clean.process(frame, k / FS, 20.0)
+        if j == 10:
+            for value in (np.nan, np.inf):
+                bad = frame.copy()
+                bad[100:103] = value
+                with pytest.raises(ValueError, match='3 of 1024 samples are not finite'):
+                    hit.process(bad, k / FS, 20.0)
+        hit.process(frame, k / FS, 20.0)
+    with pytest.raises(ValueError, match='one-dimensional'):
+        hit.process(x[:2048].reshape(2, 1024), 0.0, 20.0)
+    a, b = clean.estimate(), hit.estimate()
+    assert a.n_passes == b.n_passes > 20
+    assert a.width == b.width and a.ci == b.ci

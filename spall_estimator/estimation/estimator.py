@@ -60,6 +60,10 @@ ESTIMATOR_METHODS = cf.METHODS
 DEFAULT_METHOD = 'polar-exact'
 
 FLAG_BELOW_BOUND = 'below_lower_bound'
+#: the passages' flights are too short to resolve (the spike after A is a re-loading
+#: corner): the width is at most the corner width, CORNER_WIDTH_FACTOR times the lower
+#: bound, not the lower bound itself (a spall 13% over it flies 14 us)
+FLAG_UNRESOLVED = 'flight_unresolved'
 FLAG_BEYOND_FLOOR = 'beyond_floor_limit'
 FLAG_SPEED_MISSING = 'speed_missing'
 FLAG_SPEED_RANGE = 'speed_out_of_range'
@@ -495,10 +499,15 @@ class SpallEstimator:
         # the detector searches a little wider than the physics allows, to see what is out
         return max(0.0, 0.5 * lo), 1.2 * hi + 100e-6
 
-    def _corner_tti(self, shaft_hz: float) -> float:
+    def _corner_width(self, shaft_hz: float) -> float:
+        """Give the widest spall whose not-sharp spike is taken for a corner [m]."""
         model = self._model(shaft_hz)
-        return float(np.interp(CORNER_WIDTH_FACTOR * model.lower_bound, model.widths,
-                               model.tti_ad))
+        return min(CORNER_WIDTH_FACTOR * model.lower_bound, model.floor_width)
+
+    def _corner_tti(self, shaft_hz: float) -> float:
+        """Give the A-to-D time of :meth:`_corner_width` [s]."""
+        model = self._model(shaft_hz)
+        return float(np.interp(self._corner_width(shaft_hz), model.widths, model.tti_ad))
 
     def _estimate_passage(self, t_a: float, t_d: float, shaft_hz: float,
                           peak_a: float = math.nan, peak_d: float = math.nan,
@@ -536,7 +545,18 @@ class SpallEstimator:
         :param t0: time of the first sample [s].
         :param shaft_hz: shaft speed [Hz], or None when unknown.
         :returns: the passages completed by this frame.
+        :raises ValueError: the samples are not a one-dimensional array of finite numbers;
+            the frame is refused before anything of the stream's state changes.
         """
+        x = np.asarray(samples, dtype=np.float64)
+        if x.ndim != 1:
+            raise ValueError(f'samples must be one-dimensional, got shape {x.shape}')
+        finite = np.isfinite(x)
+        if not finite.all():
+            bad = x.size - int(np.count_nonzero(finite))
+            first = int(np.argmin(finite))
+            raise ValueError(f'{bad} of {x.size} samples are not finite (NaN or infinite), '
+                             f'the first at sample {first}: frame refused')
         for flag in (FLAG_SPEED_MISSING, FLAG_SPEED_RANGE):
             self._flags.discard(flag)
         if shaft_hz is None or not math.isfinite(shaft_hz):
@@ -551,7 +571,6 @@ class SpallEstimator:
             self.reset_stream()
             return []
         self._speed_hz = float(shaft_hz)
-        x = np.asarray(samples, dtype=np.float64)
         if self._quiet_since is None:
             self._quiet_since = float(t0)
         self._stream_end = float(t0) + x.size / self.sample_rate
@@ -636,15 +655,19 @@ class SpallEstimator:
                  'chain_tones': tuple(float(f) for f in eq.tones),
                  'sharpness': sharpness, 'snr': self._snr(ens), 'line_db': line,
                  'line_amplitude': amplitude}
-        # most passages too short to resolve, or balls that unload the ring once a
-        # ball-pass period but never strike (dual point contact): at most the lower bound
+        # most passages too short to resolve: at most the width whose A-to-D time is the
+        # corner's; balls that unload the ring once a ball-pass period but never strike
+        # (dual point contact): at most the lower bound
         unresolved = bool(self._recent) and \
             sum(u for _, u in self._recent) > len(self._recent) / 2
         dual_contact = not widths and self._quiet_periods() >= QUIET_PERIODS \
             and self._detector.destress_snr >= self._detector.settings.destress_clear_sigma
         if unresolved or dual_contact:
-            bound = self._model(self._speed_hz).lower_bound if self._speed_hz > 0 else math.nan
-            flags.add(FLAG_BELOW_BOUND)
+            bound = math.nan
+            if self._speed_hz > 0:
+                bound = self._corner_width(self._speed_hz) if unresolved else \
+                    self._model(self._speed_hz).lower_bound
+            flags.add(FLAG_UNRESOLVED if unresolved else FLAG_BELOW_BOUND)
             return Estimate(bound, (0.0, bound), tti, len(widths), self.n_rejected,
                             self.method, tuple(sorted(flags)), self._impact_peak(), **chain)
         periodic = line >= LINE_DB
@@ -741,8 +764,8 @@ class SpallEstimator:
                 ens.tti_ad <= self._corner_tti(self._speed_hz):
             # as for a single passage: a broad spike this soon after A is the corner of the
             # re-loading, the ball does not fly (or too briefly to time)
-            flags.add(FLAG_BELOW_BOUND)
-            bound = model.lower_bound
+            flags.add(FLAG_UNRESOLVED)
+            bound = self._corner_width(self._speed_hz)
             return Estimate(bound, (0.0, bound), ens.tti_ad, ens.count, self.n_rejected,
                             self.method, tuple(sorted(flags)), self._impact_peak(),
                             basis=BASIS_ENSEMBLE, **chain)

@@ -51,7 +51,7 @@ from spall_estimator.detection.ensemble import EnsembleSettings
 from spall_estimator.detection.equaliser import EqualiserSettings
 from spall_estimator.errors import FrameError
 from spall_estimator.estimation.estimator import FLAG_BELOW_BOUND, FLAG_FEW, FLAG_LOW_DETECTION
-from spall_estimator.estimation.estimator import FLAG_NOISE, SpallEstimator
+from spall_estimator.estimation.estimator import FLAG_NOISE, FLAG_UNRESOLVED, SpallEstimator
 from spall_estimator.estimation.trend import growth_trend
 from spall_estimator.nodes.common import check_update, declare_bearing_node, decode_message
 from spall_estimator.nodes.common import Placement, spin_node
@@ -427,10 +427,12 @@ class SpallEstimatorNode(Node):
         else:
             st.level = ERROR if e.width >= self.cfg['health.error_width'] else \
                 WARN if e.width >= self.cfg['health.warn_width'] else OK
-            # below the bound the width is an upper limit: the balls do not fly (or too
-            # briefly to time)
+            # below the bound the width is an upper limit: the balls do not fly, or too
+            # briefly to time
             st.message = (f'spall at most {e.width * 1e3:.2f} mm (at the lower bound)'
-                          if FLAG_BELOW_BOUND in flags else f'spall {e.width * 1e3:.2f} mm')
+                          if FLAG_BELOW_BOUND in flags else
+                          f'spall at most {e.width * 1e3:.2f} mm (flights too short to time)'
+                          if FLAG_UNRESOLVED in flags else f'spall {e.width * 1e3:.2f} mm')
 
         def mm(x: float) -> str:
             return f'{x * 1e3:.4f}' if math.isfinite(x) else ''
