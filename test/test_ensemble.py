@@ -236,3 +236,19 @@ def test_distance_transform_gives_the_direct_programme(period, half, spikes):
         out.append((delta, back))
     assert np.array_equal(out[0][0], out[1][0])
     assert np.array_equal(out[0][1], out[1][1])
+
+
+@pytest.mark.parametrize('noise, seed', [(0.0, 1), (2.0, 2), (5.0, 3)])
+def test_compiled_bootstrap_times_every_resample_as_the_detector_does(noise, seed):
+    # the detector's batch timer (one compiled loop over the resamples) against its
+    # one-row timer called row by row: the same impacts and de-stresses to the bit
+    x, d = analytic_passages(300, 400e-6, impact=10.0, noise=noise, seed=seed)
+    det = detector()
+    pre = int(1.5e-3 * FS) + 80
+    segs = np.array([x[i - pre:i + 48] for i in d])
+    args = (segs, pre, FS, det.time_events, (50e-6, 1.2e-3), det.spike_kernel, 0.35)
+    loop = time_ensemble(*args, noise=noise)
+    batch = time_ensemble(*args, noise=noise, rows_timer=det.time_first_impacts)
+    assert loop.tti_boot.size == batch.tti_boot.size == 100
+    assert np.array_equal(loop.tti_boot, batch.tti_boot)
+    assert loop.tti_ad == batch.tti_ad and loop.resolved == batch.resolved

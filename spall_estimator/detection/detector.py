@@ -207,6 +207,19 @@ def mad(x: npt.NDArray[np.float64]) -> float:
     return median(np.abs(x - median(x)))
 
 
+@functools.lru_cache(maxsize=8)
+def hann(n: int) -> npt.NDArray[np.float64]:
+    """
+    Give the Hann window of ``n`` samples (``np.hanning``), computed once a length.
+
+    Read-only: the equaliser and the ball-pass line take windows of a few fixed lengths
+    every fit (41472 samples: 1.3 ms each time).
+    """
+    w = np.hanning(n)
+    w.flags.writeable = False
+    return w
+
+
 @functools.lru_cache(maxsize=16)
 def _sigma_table(n: int) -> npt.NDArray[np.float64]:
     """
@@ -328,6 +341,34 @@ class EventDetector:
         z = np.zeros_like(y)
         z[r:y.size - r] = kernels.highpass(y, self._spike_len)
         return self._events(y, z, i_d, t_min, t_max)
+
+    def time_first_impacts(self, rows: npt.NDArray[np.float64], zrows: npt.NDArray[np.float64],
+                           lo: int, hi: int, fraction: float, floor: float, t_min: float,
+                           t_max: float) -> tuple[npt.NDArray[np.float64],
+                                                  npt.NDArray[np.float64]]:
+        """
+        Time the first impact D and A before it on every row, in one compiled loop.
+
+        D is the first spike of ``zrows`` within ``lo .. hi`` at least ``fraction`` of the
+        deepest there and ``floor`` deep (else the deepest); then each row is timed as
+        :meth:`time_events` times it.
+
+        :param rows: high-passed records ``(count, samples)`` [m/s^2].
+        :param zrows: their spike-filtered copies (:attr:`spike_kernel`) [m/s^2].
+        :param lo: first sample where D may lie.
+        :param hi: one past the last.
+        :param fraction: least depth of D as a share of the deepest spike there [1].
+        :param floor: least depth of D [m/s^2].
+        :param t_min: shortest A-to-D time searched [s].
+        :param t_max: longest A-to-D time searched [s].
+        :returns: ``(t_d, t_a)`` of each row, positions in samples.
+        """
+        return kernels.first_impacts_and_destress(
+            np.ascontiguousarray(rows, dtype=np.float64),
+            np.ascontiguousarray(zrows, dtype=np.float64), int(lo), int(hi), float(fraction),
+            float(floor), self._spike_len, int(math.ceil(t_max * self.fs)) + 2,
+            max(int(math.floor(t_min * self.fs)), 1), self._sharp, self._smooth, _LANCZOS,
+            _LANCZOS_OVERSAMPLE, _A_MARGIN)
 
     def _a_window(self, i_d: int, t_min: float, t_max: float) -> tuple[int, int]:
         """First and last sample where A may lie before an impact at ``i_d``."""

@@ -51,7 +51,7 @@ from scipy.ndimage import correlate1d
 from scipy.signal import oaconvolve
 
 from spall_estimator.detection import kernels
-from spall_estimator.detection.detector import mad
+from spall_estimator.detection.detector import hann, mad
 
 
 @dataclass(frozen=True)
@@ -631,7 +631,8 @@ def time_ensemble(segs: npt.ArrayLike, pre: int, fs: float,
                   settings: EnsembleSettings | None = None, noise: float = 0.0,
                   scores: tuple[npt.ArrayLike, npt.ArrayLike] | None = None,
                   search: int = 0, nulls: npt.ArrayLike | None = None,
-                  seed: int = 0) -> EnsembleTiming:
+                  seed: int = 0, rows_timer: Callable[..., tuple] | None = None
+                  ) -> EnsembleTiming:
     """
     Time A and D on the average of aligned passages, with a bootstrap over them.
 
@@ -656,6 +657,10 @@ def time_ensemble(segs: npt.ArrayLike, pre: int, fs: float,
         (:meth:`ImpactTracker.null_passages`); None: the impact is not tested against the
         spike that aligning noise makes.
     :param seed: seed of the resampling.
+    :param rows_timer: ``rows_timer(rows, zrows, lo, hi, fraction, floor, t_min, t_max)``
+        returning ``(t_d, t_a)`` of each row, the first impact in ``lo .. hi`` timed as
+        ``timer`` times it (the detector's ``time_first_impacts``: the resamples in one
+        compiled loop, the same results); None: ``timer`` row by row.
     :returns: the timing.
     """
     s = settings or EnsembleSettings()
@@ -692,11 +697,14 @@ def time_ensemble(segs: npt.ArrayLike, pre: int, fs: float,
     fit = span[1] - span[0] >= 7 and s.fit_top
     if fit:
         t_a = float(_vertices(sm[None, :], np.array([j]), span[0] - j, span[1] - j)[0])
-    bd = np.empty(s.bootstrap)
-    ba = np.empty(s.bootstrap)
-    for b in range(s.bootstrap):
-        kb = _first_impact(boot[b], zb[b], lo_d, hi_d, impact_fraction, floor)
-        bd[b], _, _, ba[b], _, _, _ = timer(boot[b], kb, *window)
+    if rows_timer is not None:
+        bd, ba = rows_timer(boot, zb, lo_d, hi_d, impact_fraction, floor, *window)
+    else:
+        bd = np.empty(s.bootstrap)
+        ba = np.empty(s.bootstrap)
+        for b in range(s.bootstrap):
+            kb = _first_impact(boot[b], zb[b], lo_d, hi_d, impact_fraction, floor)
+            bd[b], _, _, ba[b], _, _, _ = timer(boot[b], kb, *window)
     if fit:
         ba = _vertices(smb, np.round(ba).astype(np.int64), span[0] - j, span[1] - j)
     tb = (bd - ba) / fs
@@ -804,7 +812,7 @@ class BallPassLine:
         """Amplitude spectrum of the kept envelope [m^2/s^4] and its frequencies [Hz]."""
         n = self._env.size
         if self._spec[0] != self._total:
-            window = np.hanning(n)
+            window = hann(n)
             spec = np.abs(np.fft.rfft((self._env - self._env.mean()) * window)) / \
                 (0.5 * window.sum())
             self._spec = (self._total, spec, np.fft.rfftfreq(n, 1.0 / self.rate))

@@ -71,7 +71,7 @@ import numpy as np
 import numpy.typing as npt
 from scipy import linalg, ndimage, signal
 from spall_estimator.detection import kernels
-from spall_estimator.detection.detector import mad
+from spall_estimator.detection.detector import hann, mad
 
 
 #: a pole pair at least this damped is a resonance only with a peak of BROAD_PEAK_DB [1]:
@@ -424,8 +424,8 @@ def machine_tones(y: npt.ArrayLike, fs: float, ball_pass_hz: float | None, min_d
     n = y.size
     df = fs / n
     y = y - y.mean()
-    hann = np.hanning(n)
-    spectrum = np.fft.rfft(y * hann)
+    window = hann(n)
+    spectrum = np.fft.rfft(y * window)
     power = np.abs(spectrum) ** 2
     half = max(int(background_hz / df), 8)
     background = ndimage.median_filter(power, 2 * half + 1, mode='nearest')
@@ -448,8 +448,8 @@ def machine_tones(y: npt.ArrayLike, fs: float, ball_pass_hz: float | None, min_d
     # steady: the line's amplitude on the quiet samples (each window's spectrum at the
     # line's bin over the window's sum) is that on all of them
     env = ndimage.maximum_filter1d(np.abs(y), max(int(TONE_QUIET_SECONDS * fs), 1))
-    quiet = hann * (env <= TONE_QUIET_FACTOR * np.median(env))
-    whole = spectrum[tops] / hann.sum()
+    quiet = window * (env <= TONE_QUIET_FACTOR * np.median(env))
+    whole = spectrum[tops] / window.sum()
     calm = np.fft.rfft(y * quiet)[tops] / max(quiet.sum(), 1e-300)
     tones &= np.abs(calm - whole) <= TONE_STEADY * np.abs(whole)
     return np.sort(freqs[tones])
@@ -478,24 +478,24 @@ def remove_tones(y: npt.ArrayLike, fs: float, freqs: npt.ArrayLike
     bin_hz = fs / y.size
     # weighted by a Hann window: the impacts' strong lines a few bins away would leak
     # into a plain least-squares fit (by the sinc's sidelobes, 3% of a line 10 bins off)
-    hann = np.hanning(y.size)
+    window = hann(y.size)
     ratio = 0.5 * (math.sqrt(5.0) - 1.0)
     for f0 in freqs.tolist():
         lo, hi = f0 - 0.5 * bin_hz, f0 + 0.5 * bin_hz
         a, b = hi - ratio * (hi - lo), lo + ratio * (hi - lo)
-        left_a, left_b = _sinusoid(y, fs, a, hann)[0], _sinusoid(y, fs, b, hann)[0]
+        left_a, left_b = _sinusoid(y, fs, a, window)[0], _sinusoid(y, fs, b, window)[0]
         for step in range(TONE_SEARCH_STEPS):
             last = step == TONE_SEARCH_STEPS - 1
             # each step keeps one inner point of the last (the golden ratio's property)
             if left_a < left_b:
                 hi, b, left_b = b, a, left_a
                 a = hi - ratio * (hi - lo)
-                left_a = math.inf if last else _sinusoid(y, fs, a, hann)[0]
+                left_a = math.inf if last else _sinusoid(y, fs, a, window)[0]
             else:
                 lo, a, left_a = a, b, left_b
                 b = lo + ratio * (hi - lo)
-                left_b = math.inf if last else _sinusoid(y, fs, b, hann)[0]
-        y -= _sinusoid(y, fs, 0.5 * (lo + hi), hann)[1]
+                left_b = math.inf if last else _sinusoid(y, fs, b, window)[0]
+        y -= _sinusoid(y, fs, 0.5 * (lo + hi), window)[1]
     return y
 
 

@@ -352,6 +352,60 @@ def resample(buf, buf0, taps, up, down, half, first, stop):
     return out
 
 
+@numba.njit(cache=True)
+def first_impacts_and_destress(rows, zrows, lo_d, hi_d, fraction, floor, spike_len,
+                               off_lo, off_hi, sharp, smooth, weights, oversample, margin):
+    """
+    Time the first impact D and the de-stress A of every row (an ensemble's resamples).
+
+    Row by row as the ensemble times its average: D is the first spike of ``zrows`` in
+    ``lo_d + 1 .. hi_d - 2`` at least ``fraction`` of the deepest there and ``floor``
+    deep (:func:`first_spike`), else the deepest; then the row is high-passed again as
+    the detector's ``time_events`` does and A searched from ``off_lo`` to ``off_hi``
+    samples before D (:func:`impact_and_destress`).
+
+    :param rows: the rows [m/s^2], ``(count, samples)``.
+    :param zrows: their spike-filtered copies, the same shape [m/s^2].
+    :param lo_d: first sample where D may lie.
+    :param hi_d: one past the last.
+    :param fraction: least depth of D as a share of the deepest spike there [1].
+    :param floor: least depth of D [m/s^2].
+    :param spike_len: the detector's moving-average length of its spike filter [samples].
+    :param off_lo: samples from D back to the first sample where A may lie.
+    :param off_hi: samples from D back to the last.
+    :param sharp: see :func:`impact_and_destress`.
+    :param smooth: see :func:`impact_and_destress`.
+    :param weights: see :func:`impact_and_destress`.
+    :param oversample: see :func:`impact_and_destress`.
+    :param margin: see :func:`impact_and_destress`.
+    :returns: ``(t_d, t_a)`` of each row [samples, fractional].
+    """
+    n_rows, n = rows.shape
+    t_d = np.empty(n_rows)
+    t_a = np.empty(n_rows)
+    r = 3 * (spike_len - 1) // 2
+    z = np.zeros(n)
+    for b in range(n_rows):
+        y = rows[b]
+        zb = zrows[b]
+        k_min = lo_d                    # the deepest sample (the first of equals)
+        for j in range(lo_d + 1, hi_d):
+            if zb[j] < zb[k_min]:
+                k_min = j
+        need = max(fraction * -zb[k_min], floor)
+        k = first_spike(y, zb, lo_d + 1, hi_d - 1, need)
+        if k < 0:
+            k = k_min
+        hp = highpass(y, spike_len)
+        for i in range(hp.size):
+            z[r + i] = hp[i]
+        pd, vd, narrow, pa, va, where, top = impact_and_destress(
+            y, z, k, k - off_lo, k - off_hi, sharp, smooth, weights, oversample, margin)
+        t_d[b] = pd
+        t_a[b] = pa
+    return t_d, t_a
+
+
 def compile_all() -> None:
     """Compile (or load from numba's cache) every kernel now, not on the first frame."""
     x = np.zeros(256)
@@ -365,3 +419,5 @@ def compile_all() -> None:
                   np.zeros(32), 0, 0.0, 0.5, 60, 4, 20, np.ones(13) / 13.0, np.ones(9) / 9.0,
                   weights, 32, 8, 5, 0.45, np.ones(64), 0.7, 3.0, 5.0, math.inf, 0.0, 0.0,
                   51200.0)
+    first_impacts_and_destress(np.zeros((2, 256)), np.zeros((2, 256)), 150, 200, 0.35, 1.0, 5,
+                               120, 20, np.ones(13) / 13.0, np.ones(9) / 9.0, weights, 32, 8)

@@ -740,7 +740,8 @@ class SpallEstimator:
                                    self._detector.settings.impact_fraction, tr.settings,
                                    noise=self._detector.noise or 0.0,
                                    scores=tr.scores(since), search=tr.window,
-                                   nulls=tr.null_passages(since))
+                                   nulls=tr.null_passages(since),
+                                   rows_timer=self._detector.time_first_impacts)
         ball_pass = self.bearing.ball_pass_frequency_outer(self._speed_hz)
         line = self._line.line_db(ball_pass)
         self._ens = (key, timing, line, self._line.line_amplitude(ball_pass))
