@@ -204,26 +204,16 @@ def decay_ar(y: npt.ArrayLike, fs: float, settings: EqualiserSettings
     # in place of the chain's (a 5 kHz mode behind a 3 mm spall: issue 12)
     w = max(int(RISE_SECONDS * fs), 2)
     env = ndimage.maximum_filter1d(mag, w, origin=-(w // 2))
-    windows = []
-    for i, p in enumerate(tops.tolist()):
-        end = min(p + 3 + seg, int(tops[i + 1]) - 2 if i + 1 < tops.size else y.size)
-        start = p + 3
-        while end - start >= 2 * order:
-            e = env[start:end]
-            rise = np.flatnonzero(e > RISE_FACTOR * np.minimum.accumulate(e))
-            stop = start + int(rise[0]) if rise.size else end
-            if stop - start >= 2 * order:
-                # rows [y[n - order], ..., y[n]] of this decay
-                windows.append(np.lib.stride_tricks.sliding_window_view(y[start:stop],
-                                                                        order + 1))
-            if not rise.size:
-                break
-            start = stop + int(np.argmax(mag[stop:stop + w])) + 3
-    if len(windows) < 3:
+    starts, decays = kernels.decay_rows(env, mag, tops.astype(np.int64), seg, order, w,
+                                        RISE_FACTOR)
+    if decays < 3:
         return None
     # least squares y[n] = -sum a_k y[n - k] through the R of a QR factorisation of the
-    # stacked rows: stable for the ill-conditioned covariance of narrow-band decays
-    r = linalg.qr(np.vstack(windows), mode='r', check_finite=False)[0][:order + 1]
+    # stacked rows (gathered at once, the decays' spans found by a compiled loop: the
+    # Python loop and a sliding-window view a decay took 10-20 ms a fit): stable for the
+    # ill-conditioned covariance of narrow-band decays
+    rows = y[starts[:, None] + np.arange(order + 1)]
+    r = linalg.qr(rows, mode='r', check_finite=False)[0][:order + 1]
     if not np.all(np.abs(np.diag(r[:order, :order])) > 0.0):
         return None
     coef = linalg.solve_triangular(r[:order, :order], r[:order, order], check_finite=False)

@@ -406,6 +406,71 @@ def first_impacts_and_destress(rows, zrows, lo_d, hi_d, fraction, floor, spike_l
     return t_d, t_a
 
 
+@numba.njit(cache=True)
+def decay_rows(env, mag, tops, seg, order, w, rise_factor):
+    """
+    First samples of the AR rows of every free decay after the peaks ``tops``.
+
+    A decay runs from 3 samples after its peak to at most ``seg`` samples on (and 2
+    before the next peak); it ends where ``env`` rises above ``rise_factor`` times its
+    least value since the decay began, and the decay after that excitation's own peak
+    (the largest ``mag`` within ``w`` samples of the rise) is taken too. Each decay of
+    at least ``2 order`` samples gives rows starting at ``start .. stop - order - 1``.
+
+    :param env: running maximum of ``mag`` over the next ``w`` samples.
+    :param mag: absolute value of the signal.
+    :param tops: peak samples, increasing.
+    :param seg: longest decay [samples].
+    :param order: AR order.
+    :param w: samples of the envelope's running maximum.
+    :param rise_factor: rise of the envelope that ends a decay [1].
+    :returns: ``(starts, decays)``: the rows' first samples, in order, and the number of
+        decays they come from.
+    """
+    n = mag.size
+    lo = np.empty(n // max(order, 1) + tops.size + 1, dtype=np.int64)
+    hi = np.empty_like(lo)
+    count = 0
+    total = 0
+    for i in range(tops.size):
+        end = tops[i] + 3 + seg
+        nxt = tops[i + 1] - 2 if i + 1 < tops.size else n
+        if nxt < end:
+            end = nxt
+        start = tops[i] + 3
+        while end - start >= 2 * order:
+            least = math.inf
+            stop = end
+            rose = False
+            for j in range(start, end):
+                if env[j] < least:
+                    least = env[j]
+                if env[j] > rise_factor * least:
+                    stop = j
+                    rose = True
+                    break
+            if stop - start >= 2 * order:
+                lo[count] = start
+                hi[count] = stop - order
+                total += stop - order - start
+                count += 1
+            if not rose:
+                break
+            k = stop
+            last = min(stop + w, n)
+            for j in range(stop + 1, last):
+                if mag[j] > mag[k]:
+                    k = j
+            start = k + 3
+    out = np.empty(total, dtype=np.int64)
+    m = 0
+    for c in range(count):
+        for v in range(lo[c], hi[c]):
+            out[m] = v
+            m += 1
+    return out, count
+
+
 def compile_all() -> None:
     """Compile (or load from numba's cache) every kernel now, not on the first frame."""
     x = np.zeros(256)
@@ -421,3 +486,4 @@ def compile_all() -> None:
                   51200.0)
     first_impacts_and_destress(np.zeros((2, 256)), np.zeros((2, 256)), 150, 200, 0.35, 1.0, 5,
                                120, 20, np.ones(13) / 13.0, np.ones(9) / 9.0, weights, 32, 8)
+    decay_rows(x, x, np.array([10, 100], dtype=np.int64), 60, 10, 12, 1.5)
