@@ -105,8 +105,9 @@ def test_below_the_lower_bound_is_flagged_not_guessed(hz):
     The passages' spikes are re-loading corners, so the estimate is an upper limit: the
     widest spall whose flight is too short to tell from a corner, 1.7 times the bound
     (``flight_unresolved``), with an interval from 0 that holds the true width. In noise
-    no spike is left, only the de-stresses once a ball-pass period: no ball strikes, at
-    most the bound itself (``below_lower_bound``).
+    no spike is left, only the de-stresses once a ball-pass period, and the claim is the
+    same: no impact seen does not prove that no ball flies (1 mm, 13% over the bound,
+    would look the same).
     """
     bearing = Bearing(inner_mass=110.0)
     load = 110.0 * 9.81
@@ -120,12 +121,10 @@ def test_below_the_lower_bound_is_flagged_not_guessed(hz):
         for k in range(0, len(y), 1024):
             est.process(y[k:k + 1024], k / FS, hz)
         e = est.estimate()
-        if noise:
-            assert 'below_lower_bound' in e.flags and e.n_rejected == 0, (hz, noise, e)
-            assert_allclose(e.width, bound, rtol=1e-3)
-        else:
-            assert 'flight_unresolved' in e.flags, (hz, e)
-            assert_allclose(e.width, CORNER_WIDTH_FACTOR * bound, rtol=1e-3)
+        assert 'flight_unresolved' in e.flags and 'below_lower_bound' not in e.flags, \
+            (hz, noise, e)
+        assert (e.n_rejected == 0) == bool(noise)   # in noise: no spike at all
+        assert_allclose(e.width, CORNER_WIDTH_FACTOR * bound, rtol=1e-3)
         assert e.ci[0] <= 0.75e-3 <= e.ci[1] == e.width
 
 
@@ -237,7 +236,8 @@ def test_no_below_bound_claim_while_a_stream_starts():
     est = SpallEstimator(B, FS, F)
     for k in range(0, len(x), 1024):
         est.process(x[k:k + 1024], k / FS, 20.0)
-        assert 'below_lower_bound' not in est.estimate().flags
+        flags = est.estimate().flags
+        assert 'below_lower_bound' not in flags and 'flight_unresolved' not in flags
     assert_allclose(est.estimate().width, 2e-3, rtol=0.01)
     # a 0.2 mm spall under the 14.37 kg ring (bound 0.51 mm) never lets a ball fly
     x = BearingSimulator(B, 0.2e-3, 20.0, F).read(int(1.0 * FS))
@@ -245,7 +245,7 @@ def test_no_below_bound_claim_while_a_stream_starts():
     for k in range(0, len(x), 1024):
         est.process(x[k:k + 1024], k / FS, 20.0)
     e = est.estimate()
-    assert 'below_lower_bound' in e.flags and e.ci[0] <= 0.2e-3 <= e.ci[1] == e.width
+    assert 'flight_unresolved' in e.flags and e.ci[0] <= 0.2e-3 <= e.ci[1] == e.width
 
 
 def test_node_default_sharpness_is_the_detectors():

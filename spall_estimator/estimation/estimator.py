@@ -60,9 +60,10 @@ ESTIMATOR_METHODS = cf.METHODS
 DEFAULT_METHOD = 'polar-exact'
 
 FLAG_BELOW_BOUND = 'below_lower_bound'
-#: the passages' flights are too short to resolve (the spike after A is a re-loading
-#: corner): the width is at most the corner width, CORNER_WIDTH_FACTOR times the lower
-#: bound, not the lower bound itself (a spall 13% over it flies 14 us)
+#: no flight is resolved (each spike after A is a re-loading corner, or no impact is seen
+#: at all after the de-stresses): the width is at most the corner width,
+#: CORNER_WIDTH_FACTOR times the lower bound, not the lower bound itself (a spall 13% over
+#: it flies 14 us, and in noise its impact may not show)
 FLAG_UNRESOLVED = 'flight_unresolved'
 FLAG_BEYOND_FLOOR = 'beyond_floor_limit'
 FLAG_SPEED_MISSING = 'speed_missing'
@@ -655,19 +656,17 @@ class SpallEstimator:
                  'chain_tones': tuple(float(f) for f in eq.tones),
                  'sharpness': sharpness, 'snr': self._snr(ens), 'line_db': line,
                  'line_amplitude': amplitude}
-        # most passages too short to resolve: at most the width whose A-to-D time is the
-        # corner's; balls that unload the ring once a ball-pass period but never strike
-        # (dual point contact): at most the lower bound
+        # most passages too short to resolve, or balls that unload the ring once a
+        # ball-pass period and are never seen to strike (dual point contact, or a flight
+        # so short that its impact stays in the noise): at most the width whose A-to-D
+        # time is the corner's, not the lower bound (a spall 13% over it flies 14 us)
         unresolved = bool(self._recent) and \
             sum(u for _, u in self._recent) > len(self._recent) / 2
         dual_contact = not widths and self._quiet_periods() >= QUIET_PERIODS \
             and self._detector.destress_snr >= self._detector.settings.destress_clear_sigma
         if unresolved or dual_contact:
-            bound = math.nan
-            if self._speed_hz > 0:
-                bound = self._corner_width(self._speed_hz) if unresolved else \
-                    self._model(self._speed_hz).lower_bound
-            flags.add(FLAG_UNRESOLVED if unresolved else FLAG_BELOW_BOUND)
+            bound = self._corner_width(self._speed_hz) if self._speed_hz > 0 else math.nan
+            flags.add(FLAG_UNRESOLVED)
             return Estimate(bound, (0.0, bound), tti, len(widths), self.n_rejected,
                             self.method, tuple(sorted(flags)), self._impact_peak(), **chain)
         periodic = line >= LINE_DB
