@@ -233,3 +233,34 @@ def test_missing_or_absurd_speed_is_flagged(general_2mm):
         est.process(x[k:k + 1024], k / FS, 20.0)
     e = est.estimate()
     assert 'speed_missing' not in e.flags and e.n_passes > 10
+
+
+def test_impact_fraction_follows_the_stream_rate():
+    from spall_estimator.detection.detector import DetectorSettings, impact_fraction_at
+    s = DetectorSettings()
+    assert impact_fraction_at(s, 51200.0) == s.impact_fraction == 0.35
+    assert impact_fraction_at(s, 102400.0) == s.impact_fraction
+    assert impact_fraction_at(s, 25600.0) == s.impact_fraction_low_rate == 0.5
+    assert impact_fraction_at(s, 20000.0) == s.impact_fraction_low_rate
+    # log-linear: the geometric mean of the two rates lies half way
+    assert_allclose(impact_fraction_at(s, 25600.0 * 2 ** 0.5), 0.425, rtol=1e-12)
+
+
+@pytest.mark.parametrize('width, mass, hz', [(1e-3, 14.37, 20.0), (0.75e-3, 14.37, 10.0),
+                                             (1.5e-3, 110.0, 20.0)])
+def test_a_25600_hz_stream_times_the_first_impact_not_a_wiggle_of_the_flight(width, mass,
+                                                                            hz):
+    # through a 25.6 kHz DAQ's anti-aliasing the impact's spike loses depth and a wiggle
+    # of the flight, about 110 us after A, reached 0.35 of it: 1 mm read 28% low, 0.75 mm
+    # 19% low, 1.5 mm under the 110 kg ring 18% high. With the rate's fraction (0.5) the
+    # first impact is the impact
+    bearing = Bearing(inner_mass=mass)
+    load = mass * bearing.gravity
+    fs = 25600.0
+    x = BearingSimulator(bearing, width, hz, load, sample_rate=fs).read(int(1.0 * fs))
+    est = SpallEstimator(bearing, fs, load, window_passes=10_000)
+    for k in range(0, x.size - 1023, 1024):
+        est.process(x[k:k + 1024], k / fs, hz)
+    e = est.estimate()
+    assert e.n_passes >= 0.9 * bearing.ball_pass_frequency_outer(hz)
+    assert_allclose(e.width, width, rtol=0.03)

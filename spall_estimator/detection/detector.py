@@ -144,7 +144,12 @@ class DetectorSettings:
     :param impact_sigma: impact threshold in noise standard deviations [1].
     :param destress_sigma: de-stress threshold in noise standard deviations [1].
     :param impact_fraction: impact threshold as a fraction of the recent impacts'
-        median depth [1], so ringing after an impact is not taken for one.
+        median depth [1], so ringing after an impact is not taken for one; also the least
+        depth of a first impact before the deepest spike of a flight, as a fraction of it.
+    :param impact_fraction_low_rate: the same for a stream sampled at 25.6 kHz or less
+        [1] (between 25.6 and 51.2 kHz interpolated in the logarithm of the rate;
+        :func:`impact_fraction_at`): the DAQ's anti-aliasing filter takes the depth off a
+        spike as short as an impact, not off the slow wiggles of a ball's flight.
     :param noise_block: samples per block of the noise estimate [1].
     :param smooth_samples: std of the Gaussian smoothing used to find A [samples].
     :param impact_smooth: std of the smoothing (near-Gaussian: three running means) whose
@@ -164,12 +169,31 @@ class DetectorSettings:
     impact_sigma: float = 5.0
     destress_sigma: float = 2.5
     impact_fraction: float = 0.35
+    impact_fraction_low_rate: float = 0.5
     noise_block: int = 4096
     smooth_samples: float = 1.0
     impact_smooth: float = 2.5
     destress_clear_sigma: float = 6.0
     sharp_smooth: float = 1.5
     impact_sharpness: float = 0.7
+
+
+def impact_fraction_at(settings: DetectorSettings, sample_rate: float) -> float:
+    """
+    Give the impact fraction for a stream sampled at ``sample_rate`` [Hz].
+
+    ``impact_fraction`` from 51.2 kHz up, ``impact_fraction_low_rate`` at 25.6 kHz and
+    below, log-linear between. At 25.6 kHz a 1 mm spall's first-impact look-back took a
+    wiggle of the flight, 110 us after A, for the impact (28% low) at 0.35; at 0.5 it is
+    0.7% off, while 0.65 took a 4.5 mm spall's bounce (BENCHMARKS.md).
+
+    :param settings: the detector's tuning.
+    :param sample_rate: the stream's own rate, before the estimator resamples it [Hz].
+    :returns: the fraction [1].
+    """
+    hi, lo = settings.impact_fraction, settings.impact_fraction_low_rate
+    x = math.log2(max(min(sample_rate, 51200.0), 25600.0) / 25600.0)   # 0 .. 1
+    return lo + (hi - lo) * x
 
 
 def _lanczos_matrix(a: int, oversample: int) -> npt.NDArray[np.float64]:

@@ -33,7 +33,7 @@ distribution-free interval for the median (order statistics of the binomial).
 from __future__ import annotations
 
 from collections import deque
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from functools import lru_cache
 import math
 from statistics import NormalDist
@@ -44,7 +44,7 @@ import numpy.typing as npt
 
 from spall_estimator.detection import kernels
 from spall_estimator.detection.detector import DetectorSettings, EventDetector, UNRESOLVED
-from spall_estimator.detection.detector import Rejection
+from spall_estimator.detection.detector import impact_fraction_at, Rejection
 from spall_estimator.detection.ensemble import BallPassLine, EnsembleSettings, EnsembleTiming
 from spall_estimator.detection.ensemble import ImpactTracker
 from spall_estimator.detection.ensemble import time_ensemble
@@ -424,8 +424,12 @@ class SpallEstimator:
         self._equaliser = BlindEqualiser(self.sample_rate, equaliser)
         self._resampler = StreamResampler(self.sample_rate, WORK_RATE)
         self._origin: float | None = None       # stream time of the first sample kept
+        # the detector sees the stream resampled to WORK_RATE; its impact fraction follows
+        # the stream's own rate (a DAQ's anti-aliasing takes the depth off the impacts)
+        sets = settings or DetectorSettings()
+        sets = replace(sets, impact_fraction=impact_fraction_at(sets, self.sample_rate))
         self._detector = EventDetector(self._resampler.fs_out, self._tti_window,
-                                       bearing.ball_pass_frequency_outer, settings,
+                                       bearing.ball_pass_frequency_outer, sets,
                                        corner_tti=self._corner_tti)
         self._tracker = ImpactTracker(self._resampler.fs_out, self._detector.spike_kernel,
                                       ensemble)
