@@ -248,8 +248,7 @@ def test_impact_fraction_follows_the_stream_rate():
 
 @pytest.mark.parametrize('width, mass, hz', [(1e-3, 14.37, 20.0), (0.75e-3, 14.37, 10.0),
                                              (1.5e-3, 110.0, 20.0)])
-def test_a_25600_hz_stream_times_the_first_impact_not_a_wiggle_of_the_flight(width, mass,
-                                                                            hz):
+def test_a_25600_hz_stream_times_the_first_impact_not_a_flight_wiggle(width, mass, hz):
     # through a 25.6 kHz DAQ's anti-aliasing the impact's spike loses depth and a wiggle
     # of the flight, about 110 us after A, reached 0.35 of it: 1 mm read 28% low, 0.75 mm
     # 19% low, 1.5 mm under the 110 kg ring 18% high. With the rate's fraction (0.5) the
