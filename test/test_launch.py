@@ -61,7 +61,9 @@ def test_drivetrain_launch_splits_the_simulators(node, ros_env, tmp_path):
         env=ros_env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
         start_new_session=True)
     try:
-        assert spin_until(node, lambda: all(len(w) >= 5 for w in widths.values()), 40)
+        # the first start after an install compiles the numerical kernels (numba caches
+        # them: about a minute, two simulator processes at once on two cores)
+        assert spin_until(node, lambda: all(len(w) >= 5 for w in widths.values()), 240)
     finally:
         os.killpg(launch.pid, signal.SIGINT)
         try:
