@@ -22,7 +22,10 @@ estimator, the end-to-end latency of a frame (receive time minus the stamp of it
 sample), the CPU share of each node (from /proc), and the estimator's RSS at start and
 end with its slope.
 
-Run: .venv/bin/python benchmarks/bench_nodes.py [--seconds 60]
+``--noise-std S`` sets the simulator's white noise (m/s^2; 4.0 is an impact-to-noise ratio of
+about 3 for its 2 mm spall: issue 16's noisy bearing, tracker and ensemble running).
+
+Run: .venv/bin/python benchmarks/bench_nodes.py [--seconds 60] [--noise-std S]
 (source scripts/ros_env.sh first, or let the script pick a domain: it sets
 ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST and a domain of its own.)
 """
@@ -47,6 +50,8 @@ REPO = Path(__file__).resolve().parent.parent
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
     parser.add_argument('--seconds', type=float, default=60.0)
+    parser.add_argument('--noise-std', type=float, default=0.0,
+                        help="the simulator's white noise std [m/s^2] (default none)")
     args = parser.parse_args()
     import rclpy
     from diagnostic_msgs.msg import DiagnosticArray
@@ -58,8 +63,8 @@ def main() -> None:
     est = subprocess.Popen([str(lib / 'estimator'), *params], stdout=subprocess.DEVNULL,
                            stderr=subprocess.DEVNULL)
     time.sleep(1.0)
-    sim = subprocess.Popen([str(lib / 'simulator'), *params], stdout=subprocess.DEVNULL,
-                           stderr=subprocess.DEVNULL)
+    sim = subprocess.Popen([str(lib / 'simulator'), *params, '-p', f'noise.std:={args.noise_std}'],
+                           stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     rclpy.init()
     node = rclpy.create_node('bench_nodes')
     lat, seqs = [], []
