@@ -390,14 +390,17 @@ class EventDetector:
         return kernels.first_impacts_and_destress(
             np.ascontiguousarray(rows, dtype=np.float64),
             np.ascontiguousarray(zrows, dtype=np.float64), int(lo), int(hi), float(fraction),
-            float(floor), self._spike_len, int(math.ceil(t_max * self.fs)) + 2,
-            max(int(math.floor(t_min * self.fs)), 1), self._sharp, self._smooth, _LANCZOS,
-            _LANCZOS_OVERSAMPLE, _A_MARGIN)
+            float(floor), self._spike_len, *self._a_offsets(t_min, t_max), self._sharp,
+            self._smooth, _LANCZOS, _LANCZOS_OVERSAMPLE, _A_MARGIN)
+
+    def _a_offsets(self, t_min: float, t_max: float) -> tuple[int, int]:
+        """Give the samples from an impact back to the first and the last where A may lie."""
+        return int(math.ceil(t_max * self.fs)) + 2, max(int(math.floor(t_min * self.fs)), 1)
 
     def _a_window(self, i_d: int, t_min: float, t_max: float) -> tuple[int, int]:
         """First and last sample where A may lie before an impact at ``i_d``."""
-        return (i_d - int(math.ceil(t_max * self.fs)) - 2,
-                i_d - max(int(math.floor(t_min * self.fs)), 1))
+        off_lo, off_hi = self._a_offsets(t_min, t_max)
+        return i_d - off_lo, i_d - off_hi
 
     def _events(self, y: npt.NDArray[np.float64], z: npt.NDArray[np.float64], i_d: int,
                 t_min: float, t_max: float
@@ -543,8 +546,7 @@ class EventDetector:
         blk = which[keep]
         noise = np.array([max(b[1], 1e-12) for b in blocks])[blk]
         noise_z = np.array([b[2] for b in blocks])[blk]
-        off_lo = int(math.ceil(t_max * fs)) + 2
-        off_hi = max(int(math.floor(t_min * fs)), 1)
+        off_lo, off_hi = self._a_offsets(t_min, t_max)
         corner = math.inf if self.corner_tti is None else float(self.corner_tti(self._shaft_hz))
         depths = np.zeros(32)
         depths[:len(self._depths)] = self._depths

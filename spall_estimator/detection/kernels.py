@@ -399,8 +399,8 @@ def first_impacts_and_destress(rows, zrows, lo_d, hi_d, fraction, floor, spike_l
         hp = highpass(y, spike_len)
         for i in range(hp.size):
             z[r + i] = hp[i]
-        pd, vd, narrow, pa, va, where, top = impact_and_destress(
-            y, z, k, k - off_lo, k - off_hi, sharp, smooth, weights, oversample, margin)
+        pd, vd, ratio, pa, va, where, top = _timed(y, z, k, off_lo, off_hi, sharp, smooth,
+                                                   weights, oversample, margin)
         t_d[b] = pd
         t_a[b] = pa
     return t_d, t_a
