@@ -88,6 +88,14 @@ EVENT_NAMES = ('entry', 'disconnect', 'impact', 'peak', 'floor', 'model')
 
 #: a ball flying over the spall is stepped coarsely only while every gap stays wider [m]
 FLIGHT_MARGIN = 5e-8
+#: the fine step starts this long before a ball reaches the leading edge's azimuth and
+#: ends this long after it passes the trailing edge's [s] (plus 1% of the spall's half
+#: angle each). Measured against every ball on the fine step (6 cases, 2 s each, issue
+#: 17): 0.05 / 0.1 ms keep the output within 4e-4 of it (rms of the difference over
+#: the rms), as 0.3 / 0.5 ms did, at half the fine cells (9.6% -> 4.9% at 2 mm, 20
+#: rps); A-to-D and impact peaks the same to 2e-5; 0 / 0 gave 2.5e-3
+FINE_BEFORE = 0.05e-3
+FINE_AFTER = 0.1e-3
 
 # contact slots of the hybrid model, per ball
 C_LEAD, C_TRAIL, C_FLOOR = 0, 1, 2
@@ -423,6 +431,25 @@ def _log_events(b, t, tan_a, sn, cs, st, fb, old_in, prev_over, ev_kind, ev_ball
 
 
 @numba.njit(**KERNEL)
+def _quiet_cells(th, nb, lo, hi, cell_turn):
+    """
+    Cells of ``cell_turn`` [rad] each before any ball can enter the window ``(lo, hi)``.
+
+    0 when a ball is in the window (or within two cells of it). A ball beyond the
+    window has left the spall, so its spall contacts were reset as it passed.
+    """
+    gap = 2.0 * math.pi
+    for b in range(nb):
+        a = (th[b] + math.pi) % (2.0 * math.pi) - math.pi
+        if lo - 2.0 * cell_turn <= a <= hi:
+            return 0
+        d = lo - a if a < lo else lo - a + 2.0 * math.pi
+        if d < gap:
+            gap = d
+    return max(int(gap / cell_turn) - 2, 0)
+
+
+@numba.njit(**KERNEL)
 def _in_free_flight(b, q, v, r, rd, sn, cs, w, par, st, fb, cell_dt):
     """
     Whether ball ``b`` flies over the spall and cannot touch anything for four cells.
@@ -538,9 +565,14 @@ def run_cells(n_cells, cell_dt, n_sub, n_coarse, t0, q, v, a, r, rd, rdd, th, sn
     coarse_s = math.sin(w * cell_dt / n_coarse)
     fine_c = math.cos(w * cell_dt / n_sub)
     fine_s = math.sin(w * cell_dt / n_sub)
+    # cells left before any ball can reach the spall's window (no check needed till then)
+    quiet = 0
+    cell_turn = w * cell_dt
     for cell in range(n_cells):
         fine = False
-        if spall:
+        if spall and quiet > 0:
+            quiet -= 1
+        elif spall:
             for b in range(nb):
                 fast[b] = (_near_spall(sn[b], cs[b], lo, hi, cos_wide) and
                            not (multirate and
@@ -553,6 +585,8 @@ def run_cells(n_cells, cell_dt, n_sub, n_coarse, t0, q, v, a, r, rd, rdd, th, sn
                 for b in range(nb):
                     if cs[b] > cos_neighbours or not multirate:
                         fast[b] = True
+            elif cell_turn > 0.0:
+                quiet = _quiet_cells(th, nb, lo, hi, cell_turn)
         v_start = v[3]
         if not fine:
             dt = cell_dt / n_coarse
@@ -785,8 +819,8 @@ class GeneralModel:
         p[P_SIN_A] = math.sin(p[P_ALPHA])
         p[P_COS_A] = math.cos(p[P_ALPHA])
         w = p[P_W0]
-        p[P_PRE] = w * 0.3e-3 + 0.01 * p[P_ALPHA]
-        p[P_POST] = w * 0.5e-3 + 0.01 * p[P_ALPHA]
+        p[P_PRE] = w * FINE_BEFORE + 0.01 * p[P_ALPHA]
+        p[P_POST] = w * FINE_AFTER + 0.01 * p[P_ALPHA]
         # static load the pedestal carries: the radial load, the outer ring and the balls
         p[P_WEIGHT] = self.radial_load + (b.outer_mass + b.n_balls * b.ball_mass) * b.gravity
 
