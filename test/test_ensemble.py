@@ -92,6 +92,25 @@ def test_ensemble_under_heavy_noise_is_unbiased_and_its_interval_honest():
     assert tti.std() < 0.03 * 400e-6
 
 
+def test_ensemble_aligned_on_a_bounce_times_the_weaker_first_impact():
+    # under a heavy ring at a low speed the bounce 20 samples after the first impact is
+    # the stronger event and the tracker aligns on it: the first impact (D) is weaker
+    # than the stream's noise std, the bounce is not; the ensemble is resolved (its
+    # alignment tested on the bounce) and times A to the first impact, not the bounce
+    noise = 4.0
+    x, d = analytic_passages(600, 400e-6, impact=12.0, noise=noise, seed=3)
+    x[d] += 9.0          # a first impact of 3 m/s^2 after a de-stress of 4.8 m/s^2
+    x[d + 20] -= 6.0     # and a bounce of 6 m/s^2 (the impact over the noise std: 0.75)
+    det = detector()
+    pre = int(1.5e-3 * FS) + 80
+    segs = np.array([x[i + 20 - pre:i + 20 + 48] for i in d])
+    t = time_ensemble(segs, pre, FS, det.time_events, (50e-6, 1.2e-3), det.spike_kernel,
+                      0.35, noise=noise)
+    assert t.resolved
+    assert_allclose(t.tti_ad, 400e-6, rtol=0.01)
+    assert_allclose(t.impact, 3.0, rtol=0.1)
+
+
 def test_ensemble_of_noise_alone_is_not_resolved():
     rng = np.random.default_rng(5)
     det = detector()

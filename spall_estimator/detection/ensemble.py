@@ -721,15 +721,24 @@ def time_ensemble(segs: npt.ArrayLike, pre: int, fs: float,
         mf_snr = math.sqrt(max(float(c @ c) - c.size * noise ** 2 / n, 0.0)) / noise
     if search > 1 and noise > 0:
         aligned = aligned and mf_snr >= math.sqrt(2.0 * math.log(search)) + s.mf_margin
+    # the alignment is tested on the event the passages were aligned on: D itself, or,
+    # where D lies beyond the spike filter's reach before it, the later event the tracker
+    # locked onto (a bounce, stronger than the first impact under a heavy ring at a low
+    # speed: 2 mm, 110 kg, 10 rps). D's own depth against the aligned null's compared a
+    # first impact with a bounce's alignment (such streams were withheld with A-to-D
+    # right to 0.3%); D is then tested by the bootstrap (its floor and spread)
+    depth = float(-mean[k])
+    if k < pre - kern.size // 2:
+        depth = max(depth, float(-mean[pre - 3:pre + 4].min()))
     null_depth = math.nan
     if nulls is not None:
         nm = np.asarray(nulls, dtype=np.float64)
         if nm.ndim == 2 and nm.shape[0] and nm.shape[1] == x.shape[1]:
             nm = nm.mean(axis=0)
             null_depth = float(-nm[pre - 3:pre + 4].min())
-            aligned = aligned and -mean[k] >= s.null_factor * max(null_depth, 0.0)
+            aligned = aligned and depth >= s.null_factor * max(null_depth, 0.0)
     resolved = (n >= s.min_passages and where == 0 and snr >= s.destress_snr and tti > 0
-                and float(np.std(tb)) <= s.max_spread * tti and -mean[k] >= s.min_snr * noise
+                and float(np.std(tb)) <= s.max_spread * tti and depth >= s.min_snr * noise
                 and aligned)
     return EnsembleTiming(n, float(tti), tb, snr, float(-mean[k]), int(where), bool(resolved),
                           share, mf_snr, null_depth, float(sharpness))
