@@ -438,6 +438,10 @@ class SpallEstimator:
         self._ens: tuple[tuple, EnsembleTiming | None, float, float] = \
             ((), None, math.nan, math.nan)
         self._ens_depth: tuple[int, float] = (-1, math.nan)   # (tracker total, depth)
+        # (window state, widths, median width, interval, median A-to-D, sharpness)
+        self._stats: tuple = ((),)
+        # (ensemble timing, timing model, its width, flags and bootstrap interval)
+        self._ens_width: tuple = (None, None, math.nan, (), math.nan, math.nan)
         self._changes = 0                       # load or method changes (revision)
         self._peak: tuple[tuple, float] = ((), math.nan)   # (window state, impact peak)
         self._gate = (-math.inf, math.nan)      # (stream time, ball-pass line [dB]) of the gate
@@ -640,13 +644,18 @@ class SpallEstimator:
 
         :returns: median width, its 95% interval, median A-to-D time, counts and flags.
         """
-        widths = [p.width for p in self._window]
-        med, lo, hi = median_interval(widths)
-        tti = median_interval([p.tti_ad for p in self._window])[0] if widths else math.nan
+        key = (self._n_found, self._changes, len(self._window))
+        if self._stats[0] != key:
+            # the window's medians, once per state of the window (the node asks every frame)
+            widths = [p.width for p in self._window]
+            med, lo, hi = median_interval(widths)
+            tti = median_interval([p.tti_ad for p in self._window])[0] if widths else math.nan
+            sharp = [p.sharpness for p in self._window if math.isfinite(p.sharpness)]
+            sharpness = float(np.median(sharp)) if sharp else math.nan
+            self._stats = (key, widths, med, lo, hi, tti, sharpness)
+        widths, med, lo, hi, tti, sharpness = self._stats[1:]
         flags = set(self._flags)
         eq = self._equaliser
-        sharp = [p.sharpness for p in self._window if math.isfinite(p.sharpness)]
-        sharpness = float(np.median(sharp)) if sharp else math.nan
         if (eq.fits and not eq.undone) or sharpness < CHAIN_SHARPNESS:
             flags.add(FLAG_CHAIN)
         if len(widths) >= 6 and self._speed_hz > 0:
@@ -773,9 +782,15 @@ class SpallEstimator:
             return Estimate(bound, (0.0, bound), ens.tti_ad, ens.count, self.n_rejected,
                             self.method, tuple(sorted(flags)), self._impact_peak(),
                             basis=BASIS_ENSEMBLE, **chain)
-        width, wflags = model.width(ens.tti_ad)
-        boot, _ = model.widths_of(ens.tti_boot)
-        lo, hi = np.percentile(boot, [2.5, 97.5]) if boot else (width, width)
+        cached = self._ens_width
+        if cached[0] is not ens or cached[1] is not model:
+            # once per ensemble and model, not every frame the node asks (the bootstrap's
+            # hundred widths and their percentiles were a fifth of a noisy stream's cost)
+            width, wflags = model.width(ens.tti_ad)
+            boot, _ = model.widths_of(ens.tti_boot)
+            lo, hi = np.percentile(boot, [2.5, 97.5]) if boot else (width, width)
+            self._ens_width = cached = (ens, model, width, wflags, lo, hi)
+        width, wflags, lo, hi = cached[2:]
         flags.update(wflags)
         return Estimate(width, (float(min(lo, width)), float(max(hi, width))), ens.tti_ad,
                         ens.count, self.n_rejected, self.method, tuple(sorted(flags)),
