@@ -273,6 +273,19 @@ def test_resonant_housing_estimates_a_2mm_spall(modes):
     assert FLAG_CHAIN not in e.flags
 
 
+def test_a_dominant_mode_is_cancelled_alone():
+    # a lightly damped 2 kHz mount at 40 rps rings through the whole ball-pass period; the
+    # decay fit of the first pass also gave a pole pair near 10 kHz (damping 0.1) that is
+    # not in the chain, and cancelling it took 14% off the width: refitted after the
+    # strongest mode is cancelled (deflation), only the chain's mode is found
+    # (the mount applied at the output rate, as the evaluation's chain grid does)
+    x = BearingSimulator(B, 1.5e-3, 40.0, F).read(int(1.5 * FS))
+    e = feed(ModeFilter(FS, Mode(2000.0, 0.02)).process(x), FS, hz=40.0)
+    assert [round(m.frequency / 100.0) for m in e.chain_modes] == [20]
+    assert_allclose(e.chain_modes[0].damping, 0.02, rtol=0.1)
+    assert_allclose(e.width, 1.5e-3, rtol=0.05)
+
+
 def test_a_25600_hz_daq_through_a_housing():
     fs = 25600.0
     x = BearingSimulator(B, 2e-3, 20.0, F, sample_rate=fs,

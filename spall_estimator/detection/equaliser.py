@@ -117,8 +117,10 @@ class EqualiserSettings:
         of two closer ones, the one with the lower peak is dropped [1].
     :param min_peak_db: least height of its AR spectral peak over the spectrum's
         median [dB].
-    :param passes: fits per update, each on the stream equalised by the previous ones; one
-        more fit then measures what is left [1].
+    :param passes: most fits per update that cancel resonances, each on the stream
+        equalised by the previous ones; one more fit then measures what is left [1].
+    :param deflate: each of those fits cancels one resonance, the strongest, before the
+        next fit (True), or all it finds at once (False) [bool].
     :param target_damping: 0 cancels the modes; a positive damping ratio instead moves
         each mode's poles to it (bounded noise gain, the ringing damped) [1].
     :param max_noise_rise: largest rise of the stream's robust spread (its noise) the
@@ -152,7 +154,8 @@ class EqualiserSettings:
     min_damping: float = 0.002
     min_spacing: float = 0.15
     min_peak_db: float = 8.5
-    passes: int = 1
+    passes: int = 4
+    deflate: bool = True
     residual_db: float = 30.0
     target_damping: float = 0.0
     max_noise_rise: float = 1.5
@@ -650,6 +653,7 @@ class BlindEqualiser:
             y = remove_tones(y, self.fs, self.tones)
         poles: list[complex] = []
         modes: list[ChainMode] = []
+        candidates: list[tuple[ChainMode, complex]] = []
         residual = 0.0
         y0 = y
         fitted = False
@@ -664,6 +668,28 @@ class BlindEqualiser:
             if k == s.passes or not found:
                 residual = max([m.peak_db for m, _ in found], default=0.0)
                 break
+            if s.deflate:
+                # the strongest resonance alone, then a refit: the AR model fitted to
+                # decays that one mode dominates spends its other poles on that mode's
+                # residue (a 2 kHz mode of damping 0.02 came with a pole pair at 8-10 kHz,
+                # damping 0.1-0.15, that is not in the chain: its inverse took 12-24% off
+                # the widths). The first fit's other resonances are taken, strongest
+                # first, as long as a refit still finds them; one only a refit finds is
+                # not (the bearing's own ring motion, at 1.5-4.6 kHz, took 40-80% off
+                # some widths)
+                if k == 0:
+                    take = max(found, key=lambda mp: mp[0].peak_db)
+                    candidates = [mp for mp in found if mp is not take]
+                else:
+                    confirmed = [(c, mp) for c in candidates for mp in found
+                                 if abs(mp[0].frequency / c[0].frequency - 1.0)
+                                 <= s.min_spacing]
+                    if not confirmed:
+                        residual = max([m.peak_db for m, _ in found], default=0.0)
+                        break
+                    c, take = max(confirmed, key=lambda cm: cm[1][0].peak_db)
+                    candidates = [mp for mp in candidates if mp is not c]
+                found = [take]
             for mode, pole in found:
                 modes.append(mode)
                 poles.append(pole)
