@@ -438,12 +438,11 @@ class SpallEstimator:
         self._ens: tuple[tuple, EnsembleTiming | None, float, float] = \
             ((), None, math.nan, math.nan)
         self._ens_depth: tuple[int, float] = (-1, math.nan)   # (tracker total, depth)
-        # (window state, widths, median width, interval, median A-to-D, sharpness)
+        # (window state, then what _window_stats gives)
         self._stats: tuple = ((),)
         # (ensemble timing, timing model, its width, flags and bootstrap interval)
         self._ens_width: tuple = (None, None, math.nan, (), math.nan, math.nan)
         self._changes = 0                       # load or method changes (revision)
-        self._peak: tuple[tuple, float] = ((), math.nan)   # (window state, impact peak)
         self._gate = (-math.inf, math.nan)      # (stream time, ball-pass line [dB]) of the gate
         self._scale = (math.nan, math.nan)      # (radial load [N], F_c / m_o [m/s^2])
         self._check_load(radial_load)
@@ -644,16 +643,7 @@ class SpallEstimator:
 
         :returns: median width, its 95% interval, median A-to-D time, counts and flags.
         """
-        key = (self._n_found, self._changes, len(self._window))
-        if self._stats[0] != key:
-            # the window's medians, once per state of the window (the node asks every frame)
-            widths = [p.width for p in self._window]
-            med, lo, hi = median_interval(widths)
-            tti = median_interval([p.tti_ad for p in self._window])[0] if widths else math.nan
-            sharp = [p.sharpness for p in self._window if math.isfinite(p.sharpness)]
-            sharpness = float(np.median(sharp)) if sharp else math.nan
-            self._stats = (key, widths, med, lo, hi, tti, sharpness)
-        widths, med, lo, hi, tti, sharpness = self._stats[1:]
+        widths, med, lo, hi, tti, sharpness, _ = self._window_stats()
         flags = set(self._flags)
         eq = self._equaliser
         if (eq.fits and not eq.undone) or sharpness < CHAIN_SHARPNESS:
@@ -826,9 +816,26 @@ class SpallEstimator:
         period = 1.0 / self.bearing.ball_pass_frequency_outer(self._speed_hz)
         return (self._stream_end - self._quiet_since) / period
 
-    def _impact_peak(self) -> float:
+    def _window_stats(self) -> tuple:
+        """
+        Give the window's widths and medians, computed once per state of the window.
+
+        :returns: ``(widths [m], median width [m], its interval (low, high) [m], median
+            A-to-D time [s], median sharpness [1], median impact peak [m/s^2])``; the node
+            asks every frame, the window changes with each passage.
+        """
         key = (self._n_found, self._changes, len(self._window))
-        if self._peak[0] != key:
-            peaks = [-p.peak_d for p in self._window if math.isfinite(p.peak_d)]
-            self._peak = (key, median_interval(peaks)[0] if peaks else math.nan)
-        return self._peak[1]
+        if self._stats[0] != key:
+            win = self._window
+            widths = [p.width for p in win]
+            med, lo, hi = median_interval(widths)
+            tti = median_interval([p.tti_ad for p in win])[0] if widths else math.nan
+            sharp = [p.sharpness for p in win if math.isfinite(p.sharpness)]
+            sharpness = float(np.median(sharp)) if sharp else math.nan
+            peaks = [-p.peak_d for p in win if math.isfinite(p.peak_d)]
+            peak = median_interval(peaks)[0] if peaks else math.nan
+            self._stats = (key, widths, med, lo, hi, tti, sharpness, peak)
+        return self._stats[1:]
+
+    def _impact_peak(self) -> float:
+        return self._window_stats()[-1]
