@@ -19,10 +19,12 @@ import math
 import numpy as np
 from numpy.testing import assert_allclose
 import pytest
+from spall_estimator.detection.detector import flight_ring
 from spall_estimator.detection.equaliser import BlindEqualiser, decay_ar, resonances
 from spall_estimator.detection.equaliser import EqualiserSettings, StreamResampler
 from spall_estimator.detection.equaliser import machine_tones, remove_tones
-from spall_estimator.estimation.estimator import FLAG_CHAIN, SpallEstimator, timing_model
+from spall_estimator.estimation.estimator import FLAG_CHAIN, RING_SHARE, SpallEstimator
+from spall_estimator.estimation.estimator import timing_model
 from spall_estimator.physics.bearing import Bearing
 from spall_estimator.simulation.chain import Mode, ModeFilter, SpeedSchedule, Tones
 from spall_estimator.simulation.phenomenological import passage_signal
@@ -307,6 +309,45 @@ def test_a_chain_that_cannot_be_undone_is_flagged():
     assert FLAG_CHAIN in e.flags
     clean, _ = passage_signal(FS, 2.0, 1.0 / B.ball_pass_frequency_outer(20.0), tad)
     e = feed(clean, FS)
+    assert FLAG_CHAIN not in e.flags
+    assert_allclose(e.width, 2e-3, rtol=0.02)
+
+
+def test_flight_ring_measures_the_ring_before_an_impact_taken_a_cycle_late():
+    # a 5120 Hz ring (10 samples a cycle at 51.2 kHz) of damping 0.05 whose second negative
+    # lobe was taken for D: one cycle before it the ring's first lobe is exp(zeta wn T)
+    # times as deep (analytic); 128 passages in noise of 0.3 D's depth average it out
+    zeta, wd = 0.05, 2.0 * math.pi * 5120.0
+    wn = wd / math.sqrt(1.0 - zeta ** 2)
+    n, start = 120, 109                      # D is sample 119, the ring starts at 109
+    t = (np.arange(n) - start) / FS
+    ring = np.where(t >= 0.0, -np.exp(-zeta * wn * t) * np.cos(wd * t), 0.0)
+    rng = np.random.default_rng(3)
+    depth_d = math.exp(-zeta * wn / 5120.0)
+    shapes = [ring + rng.normal(0.0, 0.3 * depth_d, n) for _ in range(128)]
+    assert_allclose(flight_ring(shapes, FS, 60 / FS), 1.0 / depth_d, rtol=0.05)
+    # a quiet flight: the de-stress (a rise 60 samples before D) and the impact alone
+    quiet = np.exp(-0.5 * ((np.arange(n) - (n - 61)) / 4.0) ** 2)
+    quiet[-1] = -1.0
+    shapes = [quiet + rng.normal(0.0, 0.3, n) for _ in range(128)]
+    assert flight_ring(shapes, FS, 60 / FS) < 0.12
+    # too few passages, or no flight to search, say nothing
+    assert math.isnan(flight_ring(shapes[:5], FS, 60 / FS))
+    assert math.isnan(flight_ring(shapes, FS, 8 / FS))
+
+
+def test_a_ring_left_in_noise_flags_the_width_it_moves():
+    # a 5 kHz mount of damping 0.05 with white noise of a tenth of the impact: the full
+    # inverse raises the noise too much, the gentler one leaves the ring, and the passages
+    # take D a cycle or two late (the width 22% wide, with no flag before flight_ring).
+    # The flat sensor with the same noise keeps its width and no flag
+    x = BearingSimulator(B, 2e-3, 20.0, F).read(int(2.0 * FS))
+    noise = np.random.default_rng(7).normal(0.0, 1.18, x.size)
+    e = feed(ModeFilter(FS, Mode(5000.0, 0.05)).process(x) + noise, FS)
+    assert e.flight_ring > RING_SHARE
+    assert FLAG_CHAIN in e.flags
+    e = feed(x + noise, FS)
+    assert e.flight_ring < 0.2
     assert FLAG_CHAIN not in e.flags
     assert_allclose(e.width, 2e-3, rtol=0.02)
 

@@ -179,7 +179,7 @@ def run(args: argparse.Namespace) -> int:
         'damage': reader.damage, 'truth': reader.truth, 'source': reader.source,
         'chain_modes_hz': [m.frequency for m in e.chain_modes],
         'machine_tones_hz': list(e.chain_tones),
-        'impact_sharpness': _num(e.sharpness),
+        'impact_sharpness': _num(e.sharpness), 'flight_ring': _num(e.flight_ring),
         'snr': _num(e.snr), 'ball_pass_line_db': _num(e.line_db),
         'ball_pass_line_amplitude_m_s2': _num(e.line_amplitude), 'basis': e.basis,
         'growth_rate_m_s': _num(trend.rate),

@@ -244,6 +244,41 @@ def hann(n: int) -> npt.NDArray[np.float64]:
     return w
 
 
+def flight_ring(shapes: list[npt.NDArray[np.float64]], fs: float, tti: float,
+                after_a: float = 160e-6, before_d: float = 40e-6) -> float:
+    """
+    Measure how deep the average flight dips before its impact, as a share of the impact.
+
+    The passages' spike-filtered signals are averaged aligned on D (noise falls as the
+    square root of their number); within the flight (from ``after_a`` after A, at the
+    median A-to-D time ``tti``, to ``before_d`` before D) a ball in the air leaves the
+    ring quiet: the general model's flights stay under a fifth of the impact. A dip there
+    is a ring the equaliser left, whose later cycle the passages took for D (a 5 kHz
+    mount only partly undone in noise read 17-22% wide: D one or two cycles late).
+
+    :param shapes: per passage, the spike-filtered signal up to D, D last [m/s^2]
+        (empty ones are skipped; the others are cut to the shortest).
+    :param fs: their sample rate [Hz].
+    :param tti: median A-to-D time [s].
+    :param after_a: start of the flight searched, after A [s].
+    :param before_d: end of the flight searched, before D [s].
+    :returns: the deepest dip of the average in the flight over the average's depth at
+        D [1]; NaN with fewer than six shapes or no flight left to search.
+    """
+    rows = [np.asarray(v, dtype=np.float64) for v in shapes if len(v)]
+    if len(rows) < 6 or not tti > 0.0:
+        return math.nan
+    n = min(v.size for v in rows)
+    avg = np.mean([v[v.size - n:] for v in rows], axis=0)
+    depth = -float(avg[-1])
+    first = n - 1 - int(round((tti - after_a) * fs))
+    last = n - 1 - int(round(before_d * fs))
+    first = max(first, 0)
+    if depth <= 0.0 or last <= first:
+        return math.nan
+    return max(-float(avg[first:last].min()), 0.0) / depth
+
+
 @functools.lru_cache(maxsize=16)
 def _sigma_table(n: int) -> npt.NDArray[np.float64]:
     """
@@ -335,11 +370,23 @@ class EventDetector:
         self._depth_median = 0.0
         self._shaft_hz = math.nan
         self._fresh: tuple[int, npt.NDArray[np.float64]] = (0, np.zeros(0))
+        self._shapes: list[npt.NDArray[np.float64]] = []
 
     @property
     def time_origin(self) -> float | None:
         """Stream time of sample index 0 [s], None before the first frame."""
         return self._t_origin
+
+    @property
+    def shapes(self) -> list[npt.NDArray[np.float64]]:
+        """
+        Give the spike-filtered signal before each passage the last frame found.
+
+        One array per passage, in order: the samples from the longest A-to-D time
+        searched before D up to D itself (the last sample) [m/s^2]; empty where the
+        record did not reach back so far (the stream's first passage).
+        """
+        return self._shapes
 
     @property
     def fresh(self) -> tuple[int, npt.NDArray[np.float64]]:
@@ -443,6 +490,7 @@ class EventDetector:
         """
         x = np.asarray(samples, dtype=np.float64)
         self._fresh = (0, np.zeros(0))
+        self._shapes = []
         if self._t_origin is None:
             self._t_origin = float(t0)
         self._shaft_hz = float(shaft_hz)
@@ -561,10 +609,14 @@ class EventDetector:
         self._last_d = int(last_d) + y0
         self._depths = depths[:n_depths].tolist()
         shaft_hz = self._shaft_hz
+        reach = int(t_max * fs) + 2
         for k in range(m):
             c = int(codes[k])
             t_d = self._t_origin + (y0 + float(pds[k])) / fs
             if c == kernels.PASSAGE:
+                i = int(round(float(pds[k])))
+                self._shapes.append(self._z[i - reach:i + 1].copy() if i >= reach
+                                    else np.zeros(0))
                 found.append(Passage(t_a=self._t_origin + (y0 + float(pas[k])) / fs, t_d=t_d,
                                      peak_a=float(vas[k]), peak_d=float(vds[k]),
                                      noise=float(noise[which_c[k]]),

@@ -44,7 +44,7 @@ import numpy.typing as npt
 
 from spall_estimator.detection import kernels
 from spall_estimator.detection.detector import DetectorSettings, EventDetector, UNRESOLVED
-from spall_estimator.detection.detector import impact_fraction_at, Rejection
+from spall_estimator.detection.detector import flight_ring, impact_fraction_at, Rejection
 from spall_estimator.detection.ensemble import BallPassLine, EnsembleSettings, EnsembleTiming
 from spall_estimator.detection.ensemble import ImpactTracker
 from spall_estimator.detection.ensemble import time_ensemble
@@ -119,6 +119,22 @@ MIN_DETECTION_RATE = 0.5
 #: give 0.8-1.0; over the chain grid 49% of the runs more than 10% off and 2.6% of those
 #: within 5% were under it (BENCHMARKS.md) [1]
 CHAIN_SHARPNESS = 0.6
+
+#: an average flight (the newest RING_PASSES passages' spike-filtered signals aligned on D)
+#: that dips deeper than this share of its impact rings with a chain not undone: the
+#: passages' D lies on a later cycle of it (:func:`flight_ring`). Flat general-model flights
+#: stay under 0.2; over the general model's chain grid (51.2 kHz) 0.36 flagged 31 of the 58
+#: runs more than 10% off and none within 5% (BENCHMARKS.md) [1]
+RING_SHARE = 0.36
+#: passages averaged for that test [1]
+RING_PASSES = 128
+#: the flight it searches starts this long after A and ends this long before D [s], or
+#: RING_DAQ_SAMPLES of the stream's own samples where those are longer: the DAQ's
+#: anti-aliasing spreads A's fall and the impact over a few of its samples (at 25.6 kHz
+#: the shorter margins flagged 14 runs within 5%, these none)
+RING_AFTER_A = 160e-6
+RING_BEFORE_D = 40e-6
+RING_DAQ_SAMPLES = (8, 3)
 
 #: the rate the detector works at [Hz]: the stream is resampled to it (after the chain's
 #: equalisation, at the stream's own rate), so the detector's time scales, designed and
@@ -316,6 +332,9 @@ class Estimate:
     :param chain_tones: machine tones (gear mesh, shaft, electrical) the equaliser's fit
         left out [Hz].
     :param sharpness: median sharpness of the window's impacts [1].
+    :param flight_ring: deepest dip of the newest passages' average flight, as a share of
+        its impact [1] (:func:`~spall_estimator.detection.detector.flight_ring`; over
+        :data:`RING_SHARE`, a ring the equaliser left: ``chain_not_equalised``).
     :param snr: impact-to-noise ratio of the stream after the equaliser: the depth of the
         ensemble's (or, before there is one, the passages' median) impact over the robust
         noise std [1].
@@ -338,6 +357,7 @@ class Estimate:
     chain_noise_gain: float = 1.0
     chain_tones: tuple[float, ...] = ()
     sharpness: float = math.nan
+    flight_ring: float = math.nan
     snr: float = math.nan
     basis: str = BASIS_PASSAGES
     line_db: float = math.nan
@@ -407,6 +427,9 @@ class SpallEstimator:
         self.radial_load = float(radial_load)
         self.window_seconds = float(window_seconds)
         self._window: deque[PassageEstimate] = deque(maxlen=int(window_passes))
+        # the spike-filtered flight before each of the newest passages' D (flight_ring)
+        self._shapes: deque[npt.NDArray[np.float64]] = deque(
+            maxlen=min(int(window_passes), RING_PASSES))
         # (time [s], unresolvable or not) of the latest passages, rejected ones included
         self._recent: deque[tuple[float, bool]] = deque(maxlen=int(window_passes))
         self.n_rejected = 0
@@ -440,6 +463,7 @@ class SpallEstimator:
         self._ens_depth: tuple[int, float] = (-1, math.nan)   # (tracker total, depth)
         # (window state, then what _window_stats gives)
         self._stats: tuple = ((),)
+        self._ring: tuple = ((), math.nan)
         # (ensemble timing, timing model, its width, flags and bootstrap interval)
         self._ens_width: tuple = (None, None, math.nan, (), math.nan, math.nan)
         self._changes = 0                       # load or method changes (revision)
@@ -613,6 +637,7 @@ class SpallEstimator:
                                    p.sharpness)
                    for p, w, f in zip(found, widths, flags)]
         self._window.extend(out)
+        self._shapes.extend(self._detector.shapes if found else ())
         if self.window_seconds > 0 and self._recent:
             oldest = self._recent[-1][0] - self.window_seconds
             while self._window and self._window[0].t_d < oldest:
@@ -646,7 +671,8 @@ class SpallEstimator:
         widths, med, lo, hi, tti, sharpness, _ = self._window_stats()
         flags = set(self._flags)
         eq = self._equaliser
-        if (eq.fits and not eq.undone) or sharpness < CHAIN_SHARPNESS:
+        ring = self._flight_ring()
+        if (eq.fits and not eq.undone) or sharpness < CHAIN_SHARPNESS or ring > RING_SHARE:
             flags.add(FLAG_CHAIN)
         if len(widths) >= 6 and self._speed_hz > 0:
             span = self._window[-1].t_d - self._window[0].t_d
@@ -657,8 +683,8 @@ class SpallEstimator:
         ens, line, amplitude = (None, math.nan, math.nan) if trusted else self._ensemble()
         chain = {'chain_modes': eq.modes, 'chain_noise_gain': eq.noise_gain,
                  'chain_tones': tuple(float(f) for f in eq.tones),
-                 'sharpness': sharpness, 'snr': self._snr(ens), 'line_db': line,
-                 'line_amplitude': amplitude}
+                 'sharpness': sharpness, 'flight_ring': ring, 'snr': self._snr(ens),
+                 'line_db': line, 'line_amplitude': amplitude}
         # most passages too short to resolve, or balls that unload the ring once a
         # ball-pass period and are never seen to strike (dual point contact, or a flight
         # so short that its impact stays in the noise): at most the width whose A-to-D
@@ -839,3 +865,15 @@ class SpallEstimator:
 
     def _impact_peak(self) -> float:
         return self._window_stats()[-1]
+
+    def _flight_ring(self) -> float:
+        """Give :func:`flight_ring` of the window's newest passages, once a window state."""
+        key = (self._n_found, len(self._window))
+        if self._ring[0] != key:
+            k = min(len(self._window), len(self._shapes))
+            tti = self._window_stats()[4]
+            shapes = list(self._shapes)[len(self._shapes) - k:] if k else []
+            after_a = max(RING_AFTER_A, RING_DAQ_SAMPLES[0] / self.sample_rate)
+            before_d = max(RING_BEFORE_D, RING_DAQ_SAMPLES[1] / self.sample_rate)
+            self._ring = (key, flight_ring(shapes, self._detector.fs, tti, after_a, before_d))
+        return self._ring[1]

@@ -450,6 +450,8 @@ class SpallEstimatorNode(Node):
             ('Chain modes (Hz)', ' '.join(f'{m.frequency:.0f}' for m in e.chain_modes)),
             ('Machine tones (Hz)', ' '.join(f'{f:.0f}' for f in e.chain_tones)),
             ('Impact sharpness', f'{e.sharpness:.2f}' if math.isfinite(e.sharpness) else ''),
+            ('Flight ring (share of the impact)',
+             f'{e.flight_ring:.2f}' if math.isfinite(e.flight_ring) else ''),
             ('Impact-to-noise ratio', f'{e.snr:.3g}' if math.isfinite(e.snr) else ''),
             ('Ball-pass line (dB)', f'{e.line_db:.1f}' if math.isfinite(e.line_db) else ''),
             ('Ball-pass line amplitude (m/s^2)',
