@@ -94,7 +94,7 @@ def simulate(width, mass, hz, seconds, cache, fs=51200.0, resonance_hz=0.0):
 
 
 #: flags that say an estimate may be wrong (chain grid)
-HONEST = ('chain_not_equalised', 'low_detection_rate')
+HONEST = ('chain_not_equalised', 'low_detection_rate', 'timing_scattered')
 
 
 def with_tones(x, fs, hz, chain):
@@ -243,7 +243,8 @@ def run_chain_case(case):
 
 
 #: flags that withhold or qualify an estimate in the noise grid
-NOISE_HONEST = ('noise_unresolved', 'few_passes', 'chain_not_equalised', 'low_detection_rate')
+NOISE_HONEST = ('noise_unresolved', 'few_passes', 'chain_not_equalised', 'low_detection_rate',
+                'timing_scattered')
 
 
 def run_noise_case(case):
@@ -292,8 +293,8 @@ def noise_main(args) -> None:
           f'at {args.sample_rate:g} Hz, method polar-exact; white noise of std impact peak / '
           'ratio. "width": runs with a width (a bound claim, below_lower_bound or '
           'flight_unresolved, scores as in the main table); "withheld": no width '
-          '(noise_unresolved, few_passes); "qualified": a width with chain_not_equalised or '
-          'low_detection_rate; "bound": widths that are a bound claim; "bad": a width more '
+          '(noise_unresolved, few_passes); "qualified": a width with chain_not_equalised, '
+          'low_detection_rate or timing_scattered; "bound": widths that are a bound claim; "bad": a width more '
           'than 5% off with none of these flags')
     print(f'{"chain":<16}{"ratio":>6}{"width":>7}{"ensemble":>9}{"mean |err| %":>13}'
           f'{"<=3%":>6}{"<=5%":>6}{"max |err| %":>12}{"withheld":>9}{"qualified":>10}'
@@ -335,7 +336,8 @@ def chain_main(args) -> None:
           f'at {args.sample_rate:g} Hz, method polar-exact, equaliser '
           f'{"oracle" if args.oracle else "off" if args.no_equalise else "on"}; '
           'a bound claim (below_lower_bound, flight_unresolved) scores as '
-          'in the main table; "flagged": chain_not_equalised or low_detection_rate; '
+          'in the main table; "flagged": chain_not_equalised, low_detection_rate or '
+          'timing_scattered; '
           '"unflagged >10%": runs more than 10% off with neither, nor a bound claim or '
           'few_passes (no estimate); "bounds": bound claims; "wrong bound": bound claims more '
           'than 10% under the true width with neither flag)')

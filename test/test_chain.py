@@ -23,7 +23,8 @@ from spall_estimator.detection.detector import flight_ring
 from spall_estimator.detection.equaliser import BlindEqualiser, decay_ar, resonances
 from spall_estimator.detection.equaliser import EqualiserSettings, StreamResampler
 from spall_estimator.detection.equaliser import machine_tones, remove_tones
-from spall_estimator.estimation.estimator import FLAG_CHAIN, RING_SHARE, SpallEstimator
+from spall_estimator.estimation.estimator import FLAG_CHAIN, FLAG_SCATTER, RING_SHARE
+from spall_estimator.estimation.estimator import SpallEstimator
 from spall_estimator.estimation.estimator import timing_model
 from spall_estimator.physics.bearing import Bearing
 from spall_estimator.simulation.chain import Mode, ModeFilter, SpeedSchedule, Tones
@@ -350,6 +351,22 @@ def test_a_ring_left_in_noise_flags_the_width_it_moves():
     assert e.flight_ring < 0.2
     assert FLAG_CHAIN not in e.flags
     assert_allclose(e.width, 2e-3, rtol=0.02)
+
+
+@pytest.mark.parametrize('damping', [0.05, 0.2])
+def test_passages_split_between_flight_and_ring_are_flagged(damping):
+    # a 4.5 mm spall behind a 5 kHz mode, noise of a tenth of its impact: the mode is only
+    # partly undone (0.05) or not found (0.2), most passages take its ring 10-30 samples
+    # after A for D and the median reads 1-1.4 mm; the 90th percentile A-to-D time is
+    # several times the median. The flat sensor with the same noise: 4.5 mm, no flag
+    x = BearingSimulator(B, 4.5e-3, 20.0, F).read(int(2.0 * FS))
+    noise = np.random.default_rng(7).normal(0.0, 2.3, x.size)
+    e = feed(ModeFilter(FS, Mode(5000.0, damping)).process(x) + noise, FS)
+    assert e.width < 0.5 * 4.5e-3
+    assert FLAG_SCATTER in e.flags
+    e = feed(x + noise, FS)
+    assert FLAG_SCATTER not in e.flags and FLAG_CHAIN not in e.flags
+    assert_allclose(e.width, 4.5e-3, rtol=0.02)
 
 
 def test_phenomenological_source_through_a_housing():

@@ -74,6 +74,10 @@ FLAG_RATE_LOW = 'low_sample_rate'
 FLAG_CHAIN = 'chain_not_equalised'
 FLAG_LOW_DETECTION = 'low_detection_rate'
 FLAG_NOISE = 'noise_unresolved'
+#: the window's A-to-D times are not one population: a tenth of them are more than
+#: SCATTER_RATIO times the median (D timed on different events: a chain's ring in the
+#: flight taken for the impact, noise)
+FLAG_SCATTER = 'timing_scattered'
 
 #: what an estimate rests on: the median of single passages, or the ensemble of aligned
 #: passages (where single passages drown in noise)
@@ -135,6 +139,15 @@ RING_PASSES = 128
 RING_AFTER_A = 160e-6
 RING_BEFORE_D = 40e-6
 RING_DAQ_SAMPLES = (8, 3)
+
+#: a window whose 90th percentile A-to-D time exceeds this many times its median carries
+#: FLAG_SCATTER (from SCATTER_MIN_PASSES passages). Flat general-model streams reach 1.9
+#: (clean and with noise of a tenth of the impact); behind 5 kHz modes in noise a 4.5 mm
+#: spall's passages split between its flight and the ring 10-30 samples after A (-50 to
+#: -78%): over the general model's chain grid 2.5 flagged 11 runs more than 10% off and
+#: none within 10% (BENCHMARKS.md) [1]
+SCATTER_RATIO = 2.5
+SCATTER_MIN_PASSES = 10
 
 #: the rate the detector works at [Hz]: the stream is resampled to it (after the chain's
 #: equalisation, at the stream's own rate), so the detector's time scales, designed and
@@ -668,12 +681,15 @@ class SpallEstimator:
 
         :returns: median width, its 95% interval, median A-to-D time, counts and flags.
         """
-        widths, med, lo, hi, tti, sharpness, _ = self._window_stats()
+        widths, med, lo, hi, tti, sharpness, _, _ = self._window_stats()
         flags = set(self._flags)
         eq = self._equaliser
         ring = self._flight_ring()
         if (eq.fits and not eq.undone) or sharpness < CHAIN_SHARPNESS or ring > RING_SHARE:
             flags.add(FLAG_CHAIN)
+        if len(widths) >= SCATTER_MIN_PASSES and \
+                self._window_stats()[-2] > SCATTER_RATIO * tti:
+            flags.add(FLAG_SCATTER)
         if len(widths) >= 6 and self._speed_hz > 0:
             span = self._window[-1].t_d - self._window[0].t_d
             passes = span * self.bearing.ball_pass_frequency_outer(self._speed_hz) + 1.0
@@ -785,6 +801,7 @@ class SpallEstimator:
         # ensemble's own impact (a chain not undone smears it) and the equaliser's verdict
         # stand instead
         flags.discard(FLAG_CHAIN)
+        flags.discard(FLAG_SCATTER)
         if (self._equaliser.fits and not self._equaliser.undone) or \
                 ens.sharpness < CHAIN_SHARPNESS:
             flags.add(FLAG_CHAIN)
@@ -847,7 +864,8 @@ class SpallEstimator:
         Give the window's widths and medians, computed once per state of the window.
 
         :returns: ``(widths [m], median width [m], its interval (low, high) [m], median
-            A-to-D time [s], median sharpness [1], median impact peak [m/s^2])``; the node
+            A-to-D time [s], median sharpness [1], 90th percentile A-to-D time [s], median
+            impact peak [m/s^2])``; the node
             asks every frame, the window changes with each passage.
         """
         key = (self._n_found, self._changes, len(self._window))
@@ -855,12 +873,14 @@ class SpallEstimator:
             win = self._window
             widths = [p.width for p in win]
             med, lo, hi = median_interval(widths)
-            tti = median_interval([p.tti_ad for p in win])[0] if widths else math.nan
+            ttis = [p.tti_ad for p in win]
+            tti = median_interval(ttis)[0] if widths else math.nan
+            tail = float(np.percentile(ttis, 90)) if widths else math.nan
             sharp = [p.sharpness for p in win if math.isfinite(p.sharpness)]
             sharpness = float(np.median(sharp)) if sharp else math.nan
             peaks = [-p.peak_d for p in win if math.isfinite(p.peak_d)]
             peak = median_interval(peaks)[0] if peaks else math.nan
-            self._stats = (key, widths, med, lo, hi, tti, sharpness, peak)
+            self._stats = (key, widths, med, lo, hi, tti, sharpness, tail, peak)
         return self._stats[1:]
 
     def _impact_peak(self) -> float:
