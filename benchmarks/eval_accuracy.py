@@ -294,8 +294,8 @@ def noise_main(args) -> None:
           'ratio. "width": runs with a width (a bound claim, below_lower_bound or '
           'flight_unresolved, scores as in the main table); "withheld": no width '
           '(noise_unresolved, few_passes); "qualified": a width with chain_not_equalised, '
-          'low_detection_rate or timing_scattered; "bound": widths that are a bound claim; "bad": a width more '
-          'than 5% off with none of these flags')
+          'low_detection_rate or timing_scattered; "bound": widths that are a bound claim; '
+          '"bad": a width more than 5% off with none of these flags')
     print(f'{"chain":<16}{"ratio":>6}{"width":>7}{"ensemble":>9}{"mean |err| %":>13}'
           f'{"<=3%":>6}{"<=5%":>6}{"max |err| %":>12}{"withheld":>9}{"qualified":>10}'
           f'{"bound":>6}{"bad":>5}{"median snr":>11}')
