@@ -681,14 +681,13 @@ class SpallEstimator:
 
         :returns: median width, its 95% interval, median A-to-D time, counts and flags.
         """
-        widths, med, lo, hi, tti, sharpness, _, _ = self._window_stats()
+        widths, med, lo, hi, tti, sharpness, tail, _ = self._window_stats()
         flags = set(self._flags)
         eq = self._equaliser
         ring = self._flight_ring()
         if (eq.fits and not eq.undone) or sharpness < CHAIN_SHARPNESS or ring > RING_SHARE:
             flags.add(FLAG_CHAIN)
-        if len(widths) >= SCATTER_MIN_PASSES and \
-                self._window_stats()[-2] > SCATTER_RATIO * tti:
+        if len(widths) >= SCATTER_MIN_PASSES and tail > SCATTER_RATIO * tti:
             flags.add(FLAG_SCATTER)
         if len(widths) >= 6 and self._speed_hz > 0:
             span = self._window[-1].t_d - self._window[0].t_d
