@@ -127,7 +127,7 @@ CHAIN_SHARPNESS = 0.6
 #: an average flight (the newest RING_PASSES passages' spike-filtered signals aligned on D)
 #: that dips deeper than this share of its impact rings with a chain not undone: the
 #: passages' D lies on a later cycle of it (:func:`flight_ring`). Flat general-model flights
-#: stay under 0.2; over the general model's chain grid (51.2 kHz) 0.36 flagged 31 of the 58
+#: stay under 0.2; over the general model's chain grid (51.2 kHz) 0.36 flagged 30 of the 58
 #: runs more than 10% off and none within 5% (BENCHMARKS.md) [1]
 RING_SHARE = 0.36
 #: passages averaged for that test [1]
