@@ -476,7 +476,6 @@ class SpallEstimator:
         self._ens_depth: tuple[int, float] = (-1, math.nan)   # (tracker total, depth)
         # (window state, then what _window_stats gives)
         self._stats: tuple = ((),)
-        self._ring: tuple = ((), math.nan)
         # (ensemble timing, timing model, its width, flags and bootstrap interval)
         self._ens_width: tuple = (None, None, math.nan, (), math.nan, math.nan)
         self._changes = 0                       # load or method changes (revision)
@@ -650,7 +649,7 @@ class SpallEstimator:
                                    p.sharpness)
                    for p, w, f in zip(found, widths, flags)]
         self._window.extend(out)
-        self._shapes.extend(self._detector.shapes if found else ())
+        self._shapes.extend(self._detector.shapes)
         if self.window_seconds > 0 and self._recent:
             oldest = self._recent[-1][0] - self.window_seconds
             while self._window and self._window[0].t_d < oldest:
@@ -681,10 +680,9 @@ class SpallEstimator:
 
         :returns: median width, its 95% interval, median A-to-D time, counts and flags.
         """
-        widths, med, lo, hi, tti, sharpness, tail, _ = self._window_stats()
+        widths, med, lo, hi, tti, sharpness, tail, ring, _ = self._window_stats()
         flags = set(self._flags)
         eq = self._equaliser
-        ring = self._flight_ring()
         if (eq.fits and not eq.undone) or sharpness < CHAIN_SHARPNESS or ring > RING_SHARE:
             flags.add(FLAG_CHAIN)
         if len(widths) >= SCATTER_MIN_PASSES and tail > SCATTER_RATIO * tti:
@@ -863,9 +861,9 @@ class SpallEstimator:
         Give the window's widths and medians, computed once per state of the window.
 
         :returns: ``(widths [m], median width [m], its interval (low, high) [m], median
-            A-to-D time [s], median sharpness [1], 90th percentile A-to-D time [s], median
-            impact peak [m/s^2])``; the node
-            asks every frame, the window changes with each passage.
+            A-to-D time [s], median sharpness [1], 90th percentile A-to-D time [s], the
+            newest passages' :func:`flight_ring` [1], median impact peak [m/s^2])``; the
+            node asks every frame, the window changes with each passage.
         """
         key = (self._n_found, self._changes, len(self._window))
         if self._stats[0] != key:
@@ -879,20 +877,15 @@ class SpallEstimator:
             sharpness = float(np.median(sharp)) if sharp else math.nan
             peaks = [-p.peak_d for p in win if math.isfinite(p.peak_d)]
             peak = median_interval(peaks)[0] if peaks else math.nan
-            self._stats = (key, widths, med, lo, hi, tti, sharpness, tail, peak)
+            # the shapes of the window's newest passages (the window may have dropped
+            # older ones by time)
+            k = min(len(win), len(self._shapes))
+            shapes = list(self._shapes)[len(self._shapes) - k:] if k else []
+            after_a = max(RING_AFTER_A, RING_DAQ_SAMPLES[0] / self.sample_rate)
+            before_d = max(RING_BEFORE_D, RING_DAQ_SAMPLES[1] / self.sample_rate)
+            ring = flight_ring(shapes, self._detector.fs, tti, after_a, before_d)
+            self._stats = (key, widths, med, lo, hi, tti, sharpness, tail, ring, peak)
         return self._stats[1:]
 
     def _impact_peak(self) -> float:
         return self._window_stats()[-1]
-
-    def _flight_ring(self) -> float:
-        """Give :func:`flight_ring` of the window's newest passages, once a window state."""
-        key = (self._n_found, len(self._window))
-        if self._ring[0] != key:
-            k = min(len(self._window), len(self._shapes))
-            tti = self._window_stats()[4]
-            shapes = list(self._shapes)[len(self._shapes) - k:] if k else []
-            after_a = max(RING_AFTER_A, RING_DAQ_SAMPLES[0] / self.sample_rate)
-            before_d = max(RING_BEFORE_D, RING_DAQ_SAMPLES[1] / self.sample_rate)
-            self._ring = (key, flight_ring(shapes, self._detector.fs, tti, after_a, before_d))
-        return self._ring[1]
