@@ -33,6 +33,11 @@ applied to the cached model signal at the output rate (the simulator applies the
 slip and speed drift (simulated anew); noise 10% of the impact as above. ``--source
 pheno`` uses the phenomenological generator (known A and D, no dynamics) instead of the
 general model, at 20 rps with widths 1-4.5 mm: a source the equaliser was not tuned on.
+
+The warming grid (issue 12, a mount that changes with temperature): ``--warming --seconds
+10`` runs the grid through a 5 kHz and an 8 kHz mount whose frequencies drift by
+``--warm-shift`` (time constant ``--warm-seconds``), the estimate of the last 4 s with the
+equaliser's refits (every 5 s) and without them.
 """
 
 import argparse
@@ -47,7 +52,7 @@ from spall_estimator.detection.ensemble import EnsembleSettings
 from spall_estimator.detection.equaliser import EqualiserSettings
 from spall_estimator.estimation.estimator import SpallEstimator, timing_model
 from spall_estimator.physics.bearing import Bearing
-from spall_estimator.simulation.chain import Mode, ModeFilter, Tones
+from spall_estimator.simulation.chain import Mode, ModeFilter, Tones, warmed
 from spall_estimator.simulation.phenomenological import passage_signal
 from spall_estimator.simulation.sensor import SensorOptions
 from spall_estimator.simulation.simulator import BearingSimulator
@@ -240,6 +245,89 @@ def run_chain_case(case):
                      'tones_hz': ' '.join(f'{f:.0f}' for f in e.chain_tones),
                      'sharpness': e.sharpness})
     return rows
+
+
+#: mounts of the warming grid (``--warming``): each softens by ``--warm-shift`` as the
+#: machine warms, with the time constant ``--warm-seconds``
+WARMING = {'mount_5k_warming': Mode(5000.0, 0.05), 'mount_8k_warming': Mode(8000.0, 0.02)}
+
+
+def warming_signal(x, fs, mode, shift, tau):
+    """Return ``x`` through a mode whose frequency warms (retuned every 1024 samples)."""
+    stage = ModeFilter(fs, mode)
+    out = np.empty_like(x)
+    for k in range(0, x.size, 1024):
+        stage.retune(warmed(mode, shift, tau, k / fs))
+        out[k:k + 1024] = stage.process(x[k:k + 1024])
+    return out
+
+
+def run_warming_case(case):
+    """One run of the warming grid: clean and noisy, refits on and off, the last 4 s."""
+    width, mass, hz, seconds, cache, fs, name, source, shift, tau = case
+    bearing = Bearing(inner_mass=mass)
+    load = mass * bearing.gravity
+    _, speeds, flat = source_signal(source, width, mass, hz, seconds, cache, fs, {})
+    mode = WARMING[name]
+    x = warming_signal(flat, fs, mode, shift, tau)
+    warm = warmed(mode, shift, tau, seconds).frequency
+    peak = impact_peak(flat, fs, bearing, load, speeds)
+    rng = np.random.default_rng(int(width * 1e6) + int(mass) * 7 + int(hz))
+    rows = []
+    for label in ('clean', 'noisy'):
+        sig = x if label == 'clean' else x + rng.normal(0.0, 0.1 * peak, x.size)
+        for update in (EqualiserSettings().update_seconds, 1e9):
+            est = SpallEstimator(bearing, fs, load, window_seconds=4.0,
+                                 equaliser=EqualiserSettings(update_seconds=update))
+            for j, k in enumerate(range(0, sig.size - 1023, 1024)):
+                est.process(sig[k:k + 1024], k / fs, speeds[j])
+            e = est.estimate()
+            near = min((m.frequency for m in e.chain_modes),
+                       key=lambda f: abs(f - warm), default=np.nan)
+            rows.append({'chain': name, 'source': source, 'width_mm': width * 1e3,
+                         'mass_kg': mass, 'shaft_hz': hz, 'noise': label,
+                         'refits': update < 1e9, 'estimate_mm': e.width * 1e3,
+                         'error_pct': 100.0 * (e.width / width - 1.0),
+                         'n_passes': e.n_passes, 'flags': ' '.join(e.flags),
+                         'warm_hz': warm, 'mode_hz': near,
+                         'mode_error_pct': 100.0 * (near / warm - 1.0)})
+    return rows
+
+
+def warming_main(args) -> None:
+    """Run the warming grid and print its table."""
+    if args.source == 'pheno':
+        grid = [(w, 14.37, 20.0) for w in (1e-3, 1.5e-3, 2e-3, 3e-3, 4.5e-3)] + \
+            [(w, 110.0, 40.0) for w in (1.5e-3, 2e-3, 3e-3, 4.5e-3)]
+    else:
+        grid = list(itertools.product(WIDTHS, MASSES, SPEEDS))
+    cases = [(w, m, s, args.seconds, args.cache, args.sample_rate, name, args.source,
+              args.warm_shift, args.warm_seconds) for name in WARMING for w, m, s in grid]
+    rows = run_all(run_warming_case, cases, args.workers, args.csv, chunksize=4)
+    print(f'warming grid, source {args.source}, {len(grid)} runs of {args.seconds:g} s per mount '
+          f"at {args.sample_rate:g} Hz, the mounts' frequencies shifted by "
+          f'{args.warm_shift:+g} with a time constant of {args.warm_seconds:g} s; estimate of '
+          "the last 4 s, method polar-exact; 'mode error': the equaliser's nearest mode "
+          'against the warm frequency at the end; "flagged": chain_not_equalised, '
+          'low_detection_rate or timing_scattered; a bound claim scores as in the main table')
+    print(f'{"mount":<18}{"noise":<7}{"refits":<8}{"mean |err| %":>13}{"max |err| %":>12}'
+          f'{"flagged":>9}{"unflagged >10%":>16}{"mean |mode error| %":>21}')
+    for name in WARMING:
+        for label in ('clean', 'noisy'):
+            for refits in (True, False):
+                sel = [r for r in rows if r['chain'] == name and r['noise'] == label
+                       and r['refits'] == refits]
+                errs = np.array([claim_error(r) for r in sel])
+                errs = np.where(np.isfinite(errs), errs, 100.0)
+                flagged = sum(any(f in r['flags'] for f in HONEST) for r in sel)
+                bad = sum(e > 10.0 and not any(f in r['flags'] for f in HONEST + ('few_passes',))
+                          and not is_bound(r) for e, r in zip(errs, sel))
+                merr = np.array([abs(r['mode_error_pct']) for r in sel])
+                found = np.isfinite(merr)
+                mode_text = f'{merr[found].mean():.2f} ({found.sum()} found)' if found.any() \
+                    else 'none found'
+                print(f'{name:<18}{label:<7}{"on" if refits else "off":<8}{errs.mean():>13.2f}'
+                      f'{errs.max():>12.2f}{flagged:>9}{bad:>16}{mode_text:>21}')
 
 
 #: flags that withhold or qualify an estimate in the noise grid
@@ -447,7 +535,19 @@ def main() -> None:
                         help='run the noise grid (issue 16) at these impact-to-noise ratios '
                         '(impact peak over the white noise std), through flat or the '
                         '--chain names (default flat)')
+    parser.add_argument('--warming', action='store_true',
+                        help='run the warming grid: the grid through mounts whose frequency '
+                        'drifts as the machine warms, the equaliser refitting or not '
+                        '(use --seconds 10)')
+    parser.add_argument('--warm-shift', type=float, default=-0.1,
+                        help="relative change of the mounts' frequencies once warm "
+                        '(default -0.1)')
+    parser.add_argument('--warm-seconds', type=float, default=1.0,
+                        help='thermal time constant of the warming grid [s] (default 1)')
     args = parser.parse_args()
+    if args.warming:
+        warming_main(args)
+        return
     if args.noise_ratios:
         noise_main(args)
         return

@@ -224,6 +224,12 @@ SIMULATOR_PARAMS: tuple[ParamSpec, ...] = (
     ParamSpec('sensor.modes.gains', FloatArray, 'Participation of each mode [1]: the '
               'share of the signal that passes through it; one per mode, or one for all.',
               minimum=0.0, maximum=1.0, exclusive_minimum=True, read_only=True),
+    ParamSpec('sensor.modes.warm_shift', float, "Relative change of every mode's frequency "
+              'as the machine warms (a mount that softens: negative) [1]; 0 for modes that '
+              'stay put.', minimum=-0.5, maximum=0.5, read_only=True),
+    ParamSpec('sensor.modes.warm_seconds', float, 'Thermal time constant with which the '
+              'modes approach their warm frequencies [s].', minimum=0.0, maximum=36000.0,
+              exclusive_minimum=True, read_only=True),
     ParamSpec('sensor.shaft_harmonics', FloatArray, "Amplitudes of the shaft speed's 1st, "
               '2nd, ... harmonic [m/s^2]; [0.0] for none.', minimum=0.0, maximum=1e4,
               read_only=True),
@@ -302,7 +308,8 @@ SIMULATOR_DEFAULTS = {'sample_rate': 51200.0, 'frame_size': 1024, 'spall.width':
                       # (no empty lists: rclpy cannot type them, and a parameter left
                       # without a value breaks ros2 param dump)
                       'sensor.modes.frequencies': [0.0], 'sensor.modes.dampings': [0.05],
-                      'sensor.modes.gains': [1.0], 'sensor.shaft_harmonics': [0.0],
+                      'sensor.modes.gains': [1.0], 'sensor.modes.warm_shift': 0.0,
+                      'sensor.modes.warm_seconds': 60.0, 'sensor.shaft_harmonics': [0.0],
                       'sensor.gear.teeth': 0, 'sensor.gear.harmonics': [0.0],
                       'sensor.slip': 0.0,
                       'sensor.speed_drift': 0.0, 'sensor.drift_seconds': 2.0,

@@ -28,6 +28,7 @@ from spall_estimator.estimation.estimator import SpallEstimator
 from spall_estimator.estimation.estimator import timing_model
 from spall_estimator.physics.bearing import Bearing
 from spall_estimator.simulation.chain import Mode, ModeFilter, SpeedSchedule, Tones
+from spall_estimator.simulation.chain import warmed
 from spall_estimator.simulation.phenomenological import passage_signal
 from spall_estimator.simulation.sensor import SensorOptions
 from spall_estimator.simulation.simulator import BearingSimulator
@@ -388,6 +389,41 @@ def test_slip_spaces_passages_randomly_and_drift_moves_the_tachometer():
     assert np.std(speeds) > 0.0 and abs(np.mean(speeds) / 20.0 - 1.0) < 0.05
 
 
+def test_equaliser_follows_a_mount_that_warms():
+    # a 5 kHz mount that softens by 10% as the machine warms (time constant 0.5 s): the
+    # simulator retunes its mode as the stream goes, and the equaliser's refits (every
+    # update_seconds, 5 s) follow it; the estimate of the last 1.5 s of a 7 s stream
+    mount = Mode(5000.0, 0.05)
+    sens = SensorOptions(modes=(mount,), warm_shift=-0.1, warm_seconds=0.5)
+    sim = BearingSimulator(B, 2e-3, 20.0, F, sensor=sens)
+    x = np.concatenate([f.samples for f in sim.frames(1024, int(7.0 * FS) // 1024)])
+    # the stream rings at the warm frequency by its end (the spectral peak of its last
+    # second, 1 Hz bins, against the analytic warming)
+    f = np.fft.rfftfreq(int(FS), 1.0 / FS)
+    tail = np.abs(np.fft.rfft(x[-int(FS):] * np.hanning(int(FS))))
+    band = (f > 3000.0) & (f < 6000.0)
+    warm = warmed(mount, -0.1, 0.5, 6.5).frequency
+    assert_allclose(warm, 4500.0, rtol=1e-4)
+    assert_allclose(f[band][np.argmax(tail[band])], warm, rtol=0.01)
+
+    def estimate(update):
+        est = SpallEstimator(B, FS, F, window_seconds=1.5,
+                             equaliser=EqualiserSettings(update_seconds=update))
+        for k in range(0, x.size - 1023, 1024):
+            est.process(x[k:k + 1024], k / FS, 20.0)
+        return est.estimate()
+
+    e = estimate(5.0)
+    assert len(e.chain_modes) == 1
+    assert_allclose(e.chain_modes[0].frequency, 4500.0, rtol=0.01)
+    assert_allclose(e.chain_modes[0].damping, 0.05, rtol=0.1)
+    assert_allclose(e.width, 2e-3, rtol=0.03)
+    assert FLAG_CHAIN not in e.flags
+    # without the refits the equaliser keeps the cold mount of its first fit (0.25 s in)
+    stale = estimate(1e6)
+    assert stale.chain_modes[0].frequency > 4800.0
+
+
 def test_tones_are_the_configured_harmonics():
     tones = Tones((1.0,), gear_teeth=10, gear_amplitudes=(0.5,))
     x = tones.process(51200, FS, 20.0)
@@ -407,6 +443,10 @@ def test_bad_chain_settings_are_refused():
         Mode(5000.0, 0.05, 1.5)
     with pytest.raises(ValueError, match='slip'):
         SensorOptions(slip=0.5)
+    with pytest.raises(ValueError, match='warm_shift'):
+        SensorOptions(warm_shift=-0.8)
+    with pytest.raises(ValueError, match='warm_seconds'):
+        SensorOptions(warm_seconds=0.0)
 
 
 def test_chain_parameters_are_checked_and_built():
@@ -418,8 +458,10 @@ def test_chain_parameters_are_checked_and_built():
     assert 'out of range' in spec.check([-1.0])
     assert 'list of doubles' in spec.check(5000.0)
     opts = sensor_options({'sensor.modes.frequencies': [3000.0, 9000.0],
-                           'sensor.modes.dampings': [0.02], 'sensor.slip': 0.01})
+                           'sensor.modes.dampings': [0.02], 'sensor.slip': 0.01,
+                           'sensor.modes.warm_shift': -0.05})
     assert opts.modes == (Mode(3000.0, 0.02), Mode(9000.0, 0.02)) and opts.slip == 0.01
+    assert (opts.warm_shift, opts.warm_seconds) == (-0.05, 60.0)
     with pytest.raises(ValueError, match='2 damping values for 3 frequencies'):
         sensor_options({'sensor.modes.frequencies': [1e3, 2e3, 3e3],
                         'sensor.modes.dampings': [0.1, 0.2]})

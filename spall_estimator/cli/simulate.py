@@ -63,6 +63,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help='a structural mode between ring and sensor (housing, mount): '
                         'natural frequency [Hz], damping ratio (default 0.05) and '
                         'participation (default 1); repeat for modes in cascade')
+    parser.add_argument('--warm-shift', type=float, default=0.0, metavar='F',
+                        help="relative change of the modes' frequencies as the machine warms "
+                        '(-0.1: a mount 10%% softer once warm; default 0)')
+    parser.add_argument('--warm-seconds', type=positive_float, default=60.0, metavar='S',
+                        help='thermal time constant of that change [s] (default 60)')
     parser.add_argument('--shaft-harmonics', type=_amplitudes, default=(), metavar='A1,A2,..',
                         help="amplitudes of the shaft speed's harmonics [m/s^2]")
     parser.add_argument('--gear-teeth', type=int, default=0, metavar='N',
@@ -110,6 +115,8 @@ def chain_parameters(args: argparse.Namespace) -> dict:
             'sensor.modes.frequencies': [m[0] for m in args.mode],
             'sensor.modes.dampings': [m[1] for m in args.mode] or [0.05],
             'sensor.modes.gains': [m[2] for m in args.mode] or [1.0],
+            'sensor.modes.warm_shift': args.warm_shift,
+            'sensor.modes.warm_seconds': args.warm_seconds,
             'sensor.shaft_harmonics': list(args.shaft_harmonics),
             'sensor.gear.teeth': args.gear_teeth,
             'sensor.gear.harmonics': list(args.gear_harmonics),

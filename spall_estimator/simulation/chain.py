@@ -20,6 +20,8 @@ The measurement chain of a real machine, between the outer ring and the data.
   base-excitation transmissibility of a single mode and ``g`` its participation (1: the
   whole signal passes through the mode). They act on the analogue signal, before the
   DAQ's anti-aliasing (the simulator applies them at its oversampled cell rate).
+  A mount that warms drifts in frequency: every mode's frequency approaches
+  ``f (1 + shift)`` exponentially with a thermal time constant (:func:`warmed`).
 - **Machine tones**: harmonics of the shaft speed and of a gear mesh (teeth times the
   shaft speed), phase-continuous through speed changes.
 - **Cage slip**: the cage's speed differs from its kinematic value by a random factor
@@ -68,6 +70,23 @@ class Mode:
             raise ValueError(f'mode gain must lie in (0, 1], got {self.gain!r}')
 
 
+def warmed(mode: Mode, shift: float, warm_seconds: float, t: float) -> Mode:
+    """
+    Give a mode as the machine warms: its frequency ``f (1 + shift (1 - exp(-t / tau)))``.
+
+    A housing or mount softens (or stiffens) with temperature; the frequency approaches
+    its warm value exponentially with the thermal time constant ``tau``.
+
+    :param mode: the mode when cold.
+    :param shift: relative change of its frequency once warm [1] (negative: softer).
+    :param warm_seconds: thermal time constant ``tau`` [s].
+    :param t: stream time [s].
+    :returns: the mode at ``t``.
+    """
+    factor = 1.0 + shift * (1.0 - math.exp(-max(t, 0.0) / warm_seconds))
+    return Mode(mode.frequency * factor, mode.damping, mode.gain)
+
+
 def modes_from_lists(frequencies, dampings, gains) -> tuple[Mode, ...]:
     """
     Modes from parallel lists, as the parameters give them.
@@ -99,6 +118,21 @@ class ModeFilter:
     """
 
     def __init__(self, fs: float, mode: Mode) -> None:
+        self.fs = float(fs)
+        self._zi = np.zeros(2)
+        self.retune(mode)
+
+    def retune(self, mode: Mode) -> None:
+        """
+        Give the stage a new mode from the next sample on, keeping its state.
+
+        A mount whose frequency drifts (it warms) is followed block by block; the state
+        carries the ring across the change.
+
+        :param mode: the mode; its frequency below fs/2.
+        :raises ValueError: for a frequency not below fs/2.
+        """
+        fs = self.fs
         if not 0.0 < mode.frequency < fs / 2.0:
             raise ValueError(f'mode {mode.frequency:g} Hz must lie in (0, {fs / 2:g} Hz)')
         w = 2.0 * math.pi * mode.frequency
@@ -107,7 +141,7 @@ class ModeFilter:
         num = [(1.0 - mode.gain), 2.0 * z * wd, wd * wd]
         b, a = signal.bilinear(num, [1.0, 2.0 * z * wd, wd * wd], fs=fs)
         self.b, self.a = b, a
-        self._zi = np.zeros(2)
+        self.mode = mode
 
     def process(self, x: npt.ArrayLike) -> npt.NDArray[np.float64]:
         """

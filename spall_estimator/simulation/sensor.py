@@ -110,6 +110,10 @@ class SensorOptions:
     :param slip: std of the cage's random speed factor per ball-pass period [1].
     :param speed_drift: relative std of the shaft speed's slow random drift [1].
     :param drift_seconds: correlation time of the drift [s].
+    :param warm_shift: relative change of every mode's frequency as the machine warms
+        [1] (a mount that softens: negative); 0 for modes that stay put.
+    :param warm_seconds: thermal time constant of that change [s]
+        (:func:`~spall_estimator.simulation.chain.warmed`).
     """
 
     noise_std: float = 0.0
@@ -123,6 +127,8 @@ class SensorOptions:
     slip: float = 0.0
     speed_drift: float = 0.0
     drift_seconds: float = 2.0
+    warm_shift: float = 0.0
+    warm_seconds: float = 60.0
 
     def __post_init__(self) -> None:
         """Reject negative or non-finite settings."""
@@ -134,6 +140,11 @@ class SensorOptions:
             raise ValueError(f'sensor offset must be finite, got {self.offset!r}')
         if not (math.isfinite(self.drift_seconds) and self.drift_seconds > 0.0):
             raise ValueError(f'sensor drift_seconds must be positive, got {self.drift_seconds!r}')
+        if not (math.isfinite(self.warm_shift) and abs(self.warm_shift) <= 0.5):
+            raise ValueError('sensor warm_shift must be a relative change within +-0.5, got '
+                             f'{self.warm_shift!r}')
+        if not (math.isfinite(self.warm_seconds) and self.warm_seconds > 0.0):
+            raise ValueError(f'sensor warm_seconds must be positive, got {self.warm_seconds!r}')
         if self.gear_teeth < 0:
             raise ValueError(f'sensor gear_teeth must be non-negative, got {self.gear_teeth!r}')
         for name in ('shaft_harmonics', 'gear_harmonics'):
@@ -183,4 +194,6 @@ def sensor_options(values: Mapping[str, Any]) -> SensorOptions:
         gear_harmonics=tuple(float(v) for v in values.get('sensor.gear.harmonics', ())),
         slip=float(values.get('sensor.slip', 0.0)),
         speed_drift=float(values.get('sensor.speed_drift', 0.0)),
-        drift_seconds=float(values.get('sensor.drift_seconds', 2.0)))
+        drift_seconds=float(values.get('sensor.drift_seconds', 2.0)),
+        warm_shift=float(values.get('sensor.modes.warm_shift', 0.0)),
+        warm_seconds=float(values.get('sensor.modes.warm_seconds', 60.0)))

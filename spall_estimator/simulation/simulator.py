@@ -38,13 +38,15 @@ from spall_estimator.physics import closed_form as cf
 from spall_estimator.physics.bearing import Bearing
 from spall_estimator.physics.general_model import GeneralModel, ModelEvent
 from spall_estimator.physics.reduced_model import passage, ReducedPassage
-from spall_estimator.simulation.chain import ModeFilter, SpeedSchedule, Tones
+from spall_estimator.simulation.chain import ModeFilter, SpeedSchedule, Tones, warmed
 from spall_estimator.simulation.sensor import Decimator, SensorOptions
 
 MODELS: tuple[str, ...] = ('general', 'reduced')
 #: the longest coarse step of the general model [s]: one step a cell at 51200 Hz x 4 cells,
 #: where the model was shown converged (halving it moves A-D by 0.001%)
 MAX_CELL_STEP = 1.0 / 204800.0
+#: output samples between two retunings of a mount that warms (20 ms at 51.2 kHz)
+WARM_BLOCK = 1024
 
 
 @dataclass(frozen=True)
@@ -272,7 +274,7 @@ class BearingSimulator:
         if n <= 0:
             return np.zeros(0)
         if not self._schedule.active:
-            out = self._chain(n)
+            out = self._chain(n, self.time)
         else:
             # the speed factors change at ball-pass period boundaries
             parts = []
@@ -284,7 +286,7 @@ class BearingSimulator:
                 m = min(n - done, max(1, math.ceil((upto - t) * self.sample_rate - 1e-9)))
                 self.tacho_hz = self.shaft_hz * shaft
                 self._set_model_speed(self.tacho_hz * cage)
-                parts.append(self._chain(m))
+                parts.append(self._chain(m, t))
                 done += m
             out = np.concatenate(parts)
         if self.sensor.noise_std > 0.0:
@@ -294,8 +296,17 @@ class BearingSimulator:
         self.samples_out += n
         return out
 
-    def _chain(self, n: int) -> npt.NDArray[np.float64]:
-        """Make the next ``n`` samples: model, modes, anti-aliasing and tones."""
+    def _chain(self, n: int, t: float) -> npt.NDArray[np.float64]:
+        """Make the next ``n`` samples from stream time ``t`` [s] on: model, modes, ..."""
+        sens = self.sensor
+        if sens.warm_shift and self._modes and n > WARM_BLOCK:
+            # a mount that warms: its modes retuned every WARM_BLOCK samples
+            parts = [self._chain(min(WARM_BLOCK, n - k), t + k / self.sample_rate)
+                     for k in range(0, n, WARM_BLOCK)]
+            return np.concatenate(parts)
+        if sens.warm_shift:
+            for stage, mode in zip(self._modes, sens.all_modes):
+                stage.retune(warmed(mode, sens.warm_shift, sens.warm_seconds, t))
         cells = self._model.run(self._decimator.needed(n))
         for mode in self._modes:
             cells = mode.process(cells)
