@@ -50,7 +50,7 @@ from dataclasses import dataclass
 import functools
 import math
 import statistics
-from typing import Callable
+from typing import Callable, NamedTuple
 
 import numpy as np
 import numpy.typing as npt
@@ -93,10 +93,9 @@ _REASONS = {kernels.NO_ROOM: NO_ROOM, kernels.NO_DESTRESS: NO_DESTRESS,
             kernels.MERGED: MERGED, kernels.EDGE: EDGE, kernels.A_AFTER_D: A_AFTER_D}
 
 
-@dataclass(frozen=True)
-class Passage:
+class Passage(NamedTuple):
     """
-    One ball passage found in the stream.
+    One ball passage found in the stream (a named tuple: a stream makes thousands).
 
     :param t_a: time of A, the de-stress maximum [s] (stream time).
     :param t_d: time of D, the impact's extreme [s].

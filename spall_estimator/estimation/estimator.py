@@ -37,7 +37,7 @@ from dataclasses import dataclass, field, replace
 from functools import lru_cache
 import math
 from statistics import NormalDist
-from typing import Iterable
+from typing import Iterable, NamedTuple
 
 import numpy as np
 import numpy.typing as npt
@@ -298,10 +298,9 @@ def timing_model(bearing: Bearing, shaft_hz: float, radial_load: float,
                        np.array(w_tab), np.array(t_tab), float(w_tab[0]), float(w_tab[-1]))
 
 
-@dataclass(frozen=True)
-class PassageEstimate:
+class PassageEstimate(NamedTuple):
     """
-    One passage and its width.
+    One passage and its width (a named tuple: a stream makes thousands).
 
     :param t_a: time of A [s].
     :param t_d: time of D [s].
