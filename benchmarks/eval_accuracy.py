@@ -99,7 +99,8 @@ def simulate(width, mass, hz, seconds, cache, fs=51200.0, resonance_hz=0.0):
 
 
 #: flags that say an estimate may be wrong (chain grid)
-HONEST = ('chain_not_equalised', 'low_detection_rate', 'timing_scattered')
+HONEST = ('chain_not_equalised', 'low_detection_rate', 'timing_scattered',
+          'ensemble_disagrees')
 
 
 def with_tones(x, fs, hz, chain):
@@ -309,7 +310,8 @@ def warming_main(args) -> None:
           f'{args.warm_shift:+g} with a time constant of {args.warm_seconds:g} s; estimate of '
           "the last 4 s, method polar-exact; 'mode error': the equaliser's nearest mode "
           'against the warm frequency at the end; "flagged": chain_not_equalised, '
-          'low_detection_rate or timing_scattered; a bound claim scores as in the main table')
+          'low_detection_rate, timing_scattered or ensemble_disagrees; a bound claim scores '
+          'as in the main table')
     print(f'{"mount":<18}{"noise":<7}{"refits":<8}{"mean |err| %":>13}{"max |err| %":>12}'
           f'{"flagged":>9}{"unflagged >10%":>16}{"mean |mode error| %":>21}')
     for name in WARMING:
@@ -332,7 +334,7 @@ def warming_main(args) -> None:
 
 #: flags that withhold or qualify an estimate in the noise grid
 NOISE_HONEST = ('noise_unresolved', 'few_passes', 'chain_not_equalised', 'low_detection_rate',
-                'timing_scattered')
+                'timing_scattered', 'ensemble_disagrees')
 
 
 def run_noise_case(case):
@@ -382,7 +384,8 @@ def noise_main(args) -> None:
           'ratio. "width": runs with a width (a bound claim, below_lower_bound or '
           'flight_unresolved, scores as in the main table); "withheld": no width '
           '(noise_unresolved, few_passes); "qualified": a width with chain_not_equalised, '
-          'low_detection_rate or timing_scattered; "bound": widths that are a bound claim; '
+          'low_detection_rate, timing_scattered or ensemble_disagrees; "bound": widths that '
+          'are a bound claim; '
           '"bad": a width more than 5% off with none of these flags')
     print(f'{"chain":<16}{"ratio":>6}{"width":>7}{"ensemble":>9}{"mean |err| %":>13}'
           f'{"<=3%":>6}{"<=5%":>6}{"max |err| %":>12}{"withheld":>9}{"qualified":>10}'
@@ -424,8 +427,8 @@ def chain_main(args) -> None:
           f'at {args.sample_rate:g} Hz, method polar-exact, equaliser '
           f'{"oracle" if args.oracle else "off" if args.no_equalise else "on"}; '
           'a bound claim (below_lower_bound, flight_unresolved) scores as '
-          'in the main table; "flagged": chain_not_equalised, low_detection_rate or '
-          'timing_scattered; '
+          'in the main table; "flagged": chain_not_equalised, low_detection_rate, '
+          'timing_scattered or ensemble_disagrees; '
           '"unflagged >10%": runs more than 10% off with neither, nor a bound claim or '
           'few_passes (no estimate); "bounds": bound claims; "wrong bound": bound claims more '
           'than 10% under the true width with neither flag)')

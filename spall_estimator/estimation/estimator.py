@@ -78,6 +78,11 @@ FLAG_NOISE = 'noise_unresolved'
 #: SCATTER_RATIO times the median (D timed on different events: a chain's ring in the
 #: flight taken for the impact, noise)
 FLAG_SCATTER = 'timing_scattered'
+#: the single passages' median A-to-D time and the ensemble's (the tracked impacts aligned
+#: and averaged, resolved, its impact sharp) differ by more than DISAGREE_SHARE of the
+#: former, where the passages' impacts are near the noise (CROSS_SNR): one of the two timed
+#: another event for D (behind a mount in noise, the ring the de-stress excites)
+FLAG_DISAGREE = 'ensemble_disagrees'
 
 #: what an estimate rests on: the median of single passages, or the ensemble of aligned
 #: passages (where single passages drown in noise)
@@ -148,6 +153,22 @@ RING_DAQ_SAMPLES = (8, 3)
 #: none within 10% (BENCHMARKS.md) [1]
 SCATTER_RATIO = 2.5
 SCATTER_MIN_PASSES = 10
+
+#: relative difference of the single passages' median A-to-D time and the ensemble's
+#: (resolved, its impact sharp) beyond which FLAG_DISAGREE is set [1]. Where both time the
+#: same events they agree to 0.5%; behind an 8 kHz mount in noise (impact-to-noise ratio
+#: 3) a 3 mm spall's passages took the de-stress's ring for D (248 us against the
+#: ensemble's 1922 us: -74%, unflagged before); ensembles smeared by the mount (sharpness
+#: 0.57-0.66) read 23-77% short where the passages were right
+DISAGREE_SHARE = 0.1
+#: the ensemble checks the single passages while their median impact is under this many
+#: noise stds [1]
+CROSS_SNR = 8.0
+#: for that check the tracker runs CROSS_SECONDS of every CROSS_EVERY of stream [s]: its
+#: ensemble keeps the passages between (running it throughout took a stream at an
+#: impact-to-noise ratio of 9 from 3% to 7% of a core)
+CROSS_SECONDS = 4.0
+CROSS_EVERY = 60.0
 
 #: the rate the detector works at [Hz]: the stream is resampled to it (after the chain's
 #: equalisation, at the stream's own rate), so the detector's time scales, designed and
@@ -626,7 +647,9 @@ class SpallEstimator:
         self._found_t.extend(p.t_d for p in found)
         if self._started is None:
             self._started = float(t0)
-        if fresh.size and self._tracking(float(shaft_hz)):
+        checking = self._cross_checking() and \
+            (self._stream_end - self._started) % CROSS_EVERY < CROSS_SECONDS
+        if fresh.size and (self._tracking(float(shaft_hz)) or checking):
             self._line.process(fresh)
             if self._line_allows(float(shaft_hz)):
                 self._tracker.process(i0, fresh, self._detector.time_origin,
@@ -693,6 +716,15 @@ class SpallEstimator:
                 flags.add(FLAG_LOW_DETECTION)
         trusted = len(widths) >= 6 and FLAG_LOW_DETECTION not in flags
         ens, line, amplitude = (None, math.nan, math.nan) if trusted else self._ensemble()
+        if trusted and self._cross_checking():
+            # impacts near the noise: the tracked impacts' ensemble checks the single
+            # passages (it does not replace them); an ensemble whose impact is not sharp
+            # was smeared by the chain, and is no evidence against them
+            check = self._ensemble()[0]
+            if check is not None and check.resolved and \
+                    check.sharpness >= self._detector.settings.impact_sharpness and \
+                    abs(check.tti_ad - tti) > DISAGREE_SHARE * tti:
+                flags.add(FLAG_DISAGREE)
         chain = {'chain_modes': eq.modes, 'chain_noise_gain': eq.noise_gain,
                  'chain_tones': tuple(float(f) for f in eq.tones),
                  'sharpness': sharpness, 'flight_ring': ring, 'snr': self._snr(ens),
@@ -745,6 +777,12 @@ class SpallEstimator:
         span = min(TRACK_SECONDS, now - self._started)
         passes = span * self.bearing.ball_pass_frequency_outer(shaft_hz)
         return len(self._found_t) < max(6.0, MIN_DETECTION_RATE * passes)
+
+    def _cross_checking(self) -> bool:
+        """Whether the tracker checks the single passages: their impacts near the noise."""
+        noise = self._detector.noise
+        return self._tracker.settings.enabled and bool(noise) and bool(self._window) and \
+            self._impact_peak() < CROSS_SNR * noise
 
     def _line_allows(self, shaft_hz: float) -> bool:
         """Whether the ball-pass line (or too short an envelope to tell) lets the tracker run."""
