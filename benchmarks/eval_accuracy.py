@@ -248,6 +248,29 @@ def run_chain_case(case):
     return rows
 
 
+def chain_grid(source):
+    """Return the ``(width [m], inner-ring mass [kg], shaft speed [Hz])`` runs of a source."""
+    if source == 'pheno':
+        return [(w, 14.37, 20.0) for w in (1e-3, 1.5e-3, 2e-3, 3e-3, 4.5e-3)] + \
+            [(w, 110.0, 40.0) for w in (1.5e-3, 2e-3, 3e-3, 4.5e-3)]
+    return list(itertools.product(WIDTHS, MASSES, SPEEDS))
+
+
+def chain_counts(sel):
+    """
+    Score runs as the chain tables do.
+
+    :returns: ``(errors [%], runs flagged, runs more than 10% off unflagged)``: a run
+        without an estimate counts 100%, a bound claim as :func:`claim_error` scores it.
+    """
+    errs = np.array([claim_error(r) for r in sel])
+    errs = np.where(np.isfinite(errs), errs, 100.0)
+    flagged = sum(any(f in r['flags'] for f in HONEST) for r in sel)
+    bad = sum(e > 10.0 and not any(f in r['flags'] for f in HONEST + ('few_passes',))
+              and not is_bound(r) for e, r in zip(errs, sel))
+    return errs, flagged, bad
+
+
 #: mounts of the warming grid (``--warming``): each softens by ``--warm-shift`` as the
 #: machine warms, with the time constant ``--warm-seconds``
 WARMING = {'mount_5k_warming': Mode(5000.0, 0.05), 'mount_8k_warming': Mode(8000.0, 0.02)}
@@ -297,11 +320,7 @@ def run_warming_case(case):
 
 def warming_main(args) -> None:
     """Run the warming grid and print its table."""
-    if args.source == 'pheno':
-        grid = [(w, 14.37, 20.0) for w in (1e-3, 1.5e-3, 2e-3, 3e-3, 4.5e-3)] + \
-            [(w, 110.0, 40.0) for w in (1.5e-3, 2e-3, 3e-3, 4.5e-3)]
-    else:
-        grid = list(itertools.product(WIDTHS, MASSES, SPEEDS))
+    grid = chain_grid(args.source)
     cases = [(w, m, s, args.seconds, args.cache, args.sample_rate, name, args.source,
               args.warm_shift, args.warm_seconds) for name in WARMING for w, m, s in grid]
     rows = run_all(run_warming_case, cases, args.workers, args.csv, chunksize=4)
@@ -319,11 +338,7 @@ def warming_main(args) -> None:
             for refits in (True, False):
                 sel = [r for r in rows if r['chain'] == name and r['noise'] == label
                        and r['refits'] == refits]
-                errs = np.array([claim_error(r) for r in sel])
-                errs = np.where(np.isfinite(errs), errs, 100.0)
-                flagged = sum(any(f in r['flags'] for f in HONEST) for r in sel)
-                bad = sum(e > 10.0 and not any(f in r['flags'] for f in HONEST + ('few_passes',))
-                          and not is_bound(r) for e, r in zip(errs, sel))
+                errs, flagged, bad = chain_counts(sel)
                 merr = np.array([abs(r['mode_error_pct']) for r in sel])
                 found = np.isfinite(merr)
                 mode_text = f'{merr[found].mean():.2f} ({found.sum()} found)' if found.any() \
@@ -414,11 +429,7 @@ def chain_main(args) -> None:
     for name in names:
         if name not in CHAINS:
             raise SystemExit(f'unknown chain {name!r}: use all or one of {", ".join(CHAINS)}')
-    if args.source == 'pheno':
-        grid = [(w, 14.37, 20.0) for w in (1e-3, 1.5e-3, 2e-3, 3e-3, 4.5e-3)] + \
-            [(w, 110.0, 40.0) for w in (1.5e-3, 2e-3, 3e-3, 4.5e-3)]
-    else:
-        grid = list(itertools.product(WIDTHS, MASSES, SPEEDS))
+    grid = chain_grid(args.source)
     mode = 'oracle' if args.oracle else not args.no_equalise
     cases = [(w, m, s, args.seconds, args.cache, args.sample_rate, name, args.source, mode)
              for name in names for w, m, s in grid]
@@ -438,12 +449,8 @@ def chain_main(args) -> None:
         allerr = []
         for name in names:
             sel = [r for r in rows if r['chain'] == name and r['noise'] == label]
-            errs = np.array([claim_error(r) for r in sel])
-            errs = np.where(np.isfinite(errs), errs, 100.0)
+            errs, flagged, bad = chain_counts(sel)
             allerr.extend(errs.tolist())
-            flagged = sum(any(f in r['flags'] for f in HONEST) for r in sel)
-            bad = sum(e > 10.0 and not any(f in r['flags'] for f in HONEST + ('few_passes',))
-                      and not is_bound(r) for e, r in zip(errs, sel))
             wrong = sum(e > 10.0 and not any(f in r['flags'] for f in HONEST)
                         and is_bound(r) for e, r in zip(errs, sel))
             bounds = sum(is_bound(r) for r in sel)
