@@ -470,6 +470,10 @@ def test_bad_chain_settings_are_refused():
         SensorOptions(warm_shift=-0.8)
     with pytest.raises(ValueError, match='warm_seconds'):
         SensorOptions(warm_seconds=0.0)
+    # a mode that would warm past the simulator's cell-rate Nyquist frequency (102.4 kHz)
+    with pytest.raises(ValueError, match='once warm'):
+        BearingSimulator(B, 2e-3, 20.0, F, sensor=SensorOptions(
+            modes=(Mode(90e3, 0.05),), warm_shift=0.2))
 
 
 def test_chain_parameters_are_checked_and_built():

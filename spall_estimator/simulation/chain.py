@@ -141,7 +141,6 @@ class ModeFilter:
         num = [(1.0 - mode.gain), 2.0 * z * wd, wd * wd]
         b, a = signal.bilinear(num, [1.0, 2.0 * z * wd, wd * wd], fs=fs)
         self.b, self.a = b, a
-        self.mode = mode
 
     def process(self, x: npt.ArrayLike) -> npt.NDArray[np.float64]:
         """

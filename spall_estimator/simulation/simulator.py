@@ -199,6 +199,12 @@ class BearingSimulator:
         self._modes = [ModeFilter(self.sample_rate * self.oversample, m)
                        for m in self.sensor.all_modes]
         sens = self.sensor
+        for m in sens.all_modes:
+            # a mount that warms must stay below the cell rate's Nyquist frequency once warm
+            warm = m.frequency * (1.0 + sens.warm_shift)
+            if not warm < self.sample_rate * self.oversample / 2.0:
+                raise ValueError(f'mode {m.frequency:g} Hz reaches {warm:g} Hz once warm, over '
+                                 f'{self.sample_rate * self.oversample / 2.0:g} Hz')
         self._tones = Tones(sens.shaft_harmonics, sens.gear_teeth, sens.gear_harmonics)
         self._schedule = SpeedSchedule(bearing.ball_pass_frequency_outer(shaft_hz), sens.slip,
                                        sens.speed_drift, sens.drift_seconds, seed)
