@@ -55,6 +55,15 @@ def test_time_to_error_and_not_growing():
     assert not flat.growing and flat.time_to_error is None
     past = growth_trend(t, 4e-3 + 1e-6 * t, 3e-3)
     assert past.time_to_error == 0.0
+    # an estimate that moves by less than the 1% calibration of the width (a chain the
+    # equaliser refits) is no growth, however tight its interval: 2 mm rising 15 um
+    # (0.75%) within 20 s; the same rate kept up for 60 s (2.2%) is
+    short = growth_trend(t[:40], 2e-3 + 7.5e-7 * t[:40], 3e-3)
+    assert short.ci[0] > 0.0 and short.ci[0] < short.floor
+    assert not short.growing and short.time_to_error is None
+    assert_allclose(short.floor, 0.01 * short.width_now / 19.5, rtol=1e-9)
+    kept = growth_trend(t, 2e-3 + 7.5e-7 * t, 3e-3)
+    assert kept.growing and kept.time_to_error is not None
     assert math.isnan(growth_trend([0.0, 1.0], [1e-3, 2e-3], 3e-3).rate)
 
 

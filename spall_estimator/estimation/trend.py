@@ -30,6 +30,12 @@ accuracy grid), so the half-widths are widened to ``sqrt(stat² + (u·rate)²)``
 ``u = CALIBRATION`` (1%). Without it a clean stream's sampling interval is a tenth of a
 per cent wide and misses the true rate by the estimator's few tenths of a per cent of
 width-dependent bias.
+
+The same calibration bounds what counts as growth: the estimate itself may shift by
+that share of the width without the spall growing (a mount that warms and the
+equaliser's refit moved a steady 2 mm spall's estimate by 20 um over 20 s: 0.8 mm/h,
+its interval above zero), so the spall grows only where the interval's lower end rises
+more than ``u`` times the width over the points' span (``Trend.floor``).
 """
 
 from __future__ import annotations
@@ -58,6 +64,8 @@ class Trend:
     :param n_points: bins the fit rests on [1].
     :param span: stream time the points span [s].
     :param intercept: fitted width at stream time 0 [m].
+    :param floor: least growth rate told from a shift of the estimate itself: the
+        calibration's share of the width over the span [m/s].
     """
 
     rate: float
@@ -67,11 +75,12 @@ class Trend:
     n_points: int
     span: float
     intercept: float = math.nan
+    floor: float = 0.0
 
     @property
     def growing(self) -> bool:
-        """Whether the interval lies above zero [bool]."""
-        return math.isfinite(self.ci[0]) and self.ci[0] > 0.0
+        """Whether the interval lies above zero and above :attr:`floor` [bool]."""
+        return math.isfinite(self.ci[0]) and self.ci[0] > max(self.floor, 0.0)
 
 
 def bin_medians(t: npt.ArrayLike, w: npt.ArrayLike, min_spacing: float = 0.0,
@@ -145,7 +154,8 @@ def growth_trend(t: npt.ArrayLike, w: npt.ArrayLike, error_width: float,
     lo = rate - math.hypot(rate - float(fit.low_slope), cal)
     hi = rate + math.hypot(float(fit.high_slope) - rate, cal)
     now = intercept + rate * float(bt[-1])
+    floor = calibration * abs(now) / span
     tte = None
-    if lo > 0.0 and math.isfinite(error_width):
+    if lo > max(floor, 0.0) and math.isfinite(error_width):
         tte = max(0.0, (error_width - now) / rate)
-    return Trend(rate, (lo, hi), tte, now, int(bt.size), span, intercept)
+    return Trend(rate, (lo, hi), tte, now, int(bt.size), span, intercept, floor)
