@@ -15,7 +15,6 @@
 """The replay and record executables against a live graph (localhost, this run's domain)."""
 
 import subprocess
-import time
 
 from conftest import executable, simulate_bag, spin_until
 import numpy as np
@@ -40,9 +39,10 @@ def sim_bag(tmp_path_factory):
 def test_replay_publishes_the_bag(node, sim_bag, ros_env):
     frames, clocks, arrivals = [], [], []
 
-    def on_frame(msg):
+    def on_frame(msg, info):
         frames.append(decode_message(msg))
-        arrivals.append(time.monotonic())
+        # the publisher's write time: the pacing, whenever this node's spin takes the message
+        arrivals.append(info['source_timestamp'] * 1e-9)
 
     node.create_subscription(Float64MultiArray, '/accel', on_frame, QOS)
     node.create_subscription(Clock, '/clock', lambda m: clocks.append(m), QOS)
