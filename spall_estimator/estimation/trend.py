@@ -40,7 +40,7 @@ more than ``u`` times the width over the points' span (``Trend.floor``).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 import math
 
 import numpy as np
@@ -154,8 +154,8 @@ def growth_trend(t: npt.ArrayLike, w: npt.ArrayLike, error_width: float,
     lo = rate - math.hypot(rate - float(fit.low_slope), cal)
     hi = rate + math.hypot(float(fit.high_slope) - rate, cal)
     now = intercept + rate * float(bt[-1])
-    floor = calibration * abs(now) / span
-    tte = None
-    if lo > max(floor, 0.0) and math.isfinite(error_width):
-        tte = max(0.0, (error_width - now) / rate)
-    return Trend(rate, (lo, hi), tte, now, int(bt.size), span, intercept, floor)
+    trend = Trend(rate, (lo, hi), None, now, int(bt.size), span, intercept,
+                  calibration * abs(now) / span)
+    if trend.growing and math.isfinite(error_width):
+        return replace(trend, time_to_error=max(0.0, (error_width - now) / rate))
+    return trend
