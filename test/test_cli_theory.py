@@ -15,6 +15,7 @@
 """The installed ``spall-estimator`` command: theory subcommand, errors in one line."""
 
 import json
+import os
 import subprocess
 import sys
 
@@ -79,3 +80,21 @@ def test_errors_are_one_line_without_traceback(args, code, words):
     assert words in result.stderr
     assert 'Traceback' not in result.stderr
     assert len(result.stderr.strip().splitlines()) == 1, result.stderr
+
+
+@pytest.mark.parametrize('package', ['spall_estimator.cli', 'spall_estimator.nodes'])
+def test_executables_ask_for_one_blas_thread_before_numpy_loads(package):
+    # OpenBLAS reads its thread count once, when numpy loads it: the executables' packages
+    # must set it first, and leave a count the user gave alone
+    probe = (f'import os, sys; import {package}; '
+             "print(os.environ['OPENBLAS_NUM_THREADS'], os.environ['OMP_NUM_THREADS'], "
+             "'numpy' in sys.modules)")
+    env = {k: v for k, v in os.environ.items()
+           if k not in ('OPENBLAS_NUM_THREADS', 'OMP_NUM_THREADS', 'MKL_NUM_THREADS')}
+    out = subprocess.run([sys.executable, '-c', probe], env=env, capture_output=True,
+                         text=True, check=True).stdout.split()
+    assert out == ['1', '1', 'False']
+    env['OPENBLAS_NUM_THREADS'] = '3'
+    out = subprocess.run([sys.executable, '-c', probe], env=env, capture_output=True,
+                         text=True, check=True).stdout.split()
+    assert out == ['3', '1', 'False']

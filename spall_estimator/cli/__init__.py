@@ -12,4 +12,13 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""The ``spall-estimator`` command line, a thin adapter over the core."""
+"""
+The ``spall-estimator`` command line, a thin adapter over the core.
+
+Like the nodes it uses one BLAS thread unless the environment says otherwise
+(:mod:`spall_estimator.blas_threads`); this runs before numpy is imported.
+"""
+
+from spall_estimator.blas_threads import use_one_blas_thread
+
+use_one_blas_thread()

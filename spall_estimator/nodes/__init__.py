@@ -30,10 +30,11 @@ import os
 import signal
 import sys
 
+from spall_estimator.blas_threads import use_one_blas_thread
+
 EXECUTABLES = ('simulator', 'estimator', 'replay', 'record')
 
-for _name in ('OPENBLAS_NUM_THREADS', 'OMP_NUM_THREADS', 'MKL_NUM_THREADS'):
-    os.environ.setdefault(_name, '1')
+use_one_blas_thread()
 
 
 #: signals that arrived while the executable was starting (kept even if some library's
