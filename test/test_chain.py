@@ -19,6 +19,7 @@ import math
 import numpy as np
 from numpy.testing import assert_allclose
 import pytest
+from scipy import signal
 from spall_estimator.detection.detector import flight_ring
 from spall_estimator.detection.equaliser import BlindEqualiser, decay_ar, resonances
 from spall_estimator.detection.equaliser import EqualiserSettings, StreamResampler
@@ -68,11 +69,35 @@ def test_decay_fit_recovers_two_modes_exactly():
     assert_allclose([m.damping for m in found], [0.03, 0.05], rtol=0.01)
 
 
-def filter_mode(mode):
+def filter_mode(mode, fs=FS):
     """Natural frequency [Hz] and damping ratio [1] of a ModeFilter's digital pole pair."""
-    a = ModeFilter(FS, mode).a
-    s = complex(np.log(next(p for p in np.roots(a) if p.imag > 0))) * FS
+    a = ModeFilter(fs, mode).a
+    s = complex(np.log(next(p for p in np.roots(a) if p.imag > 0))) * fs
     return abs(s) / (2 * math.pi), -s.real / abs(s)
+
+
+@pytest.mark.parametrize('fs, mode', [(25600.0, Mode(8000.0, 0.02)),
+                                      (25600.0, Mode(3000.0, 0.2, 0.5)),
+                                      (51200.0, Mode(20000.0, 0.05)),
+                                      (51200.0, Mode(12000.0, 0.2)),
+                                      (51200.0, Mode(8000.0, 0.05, 0.5))])
+def test_mode_filter_has_the_analogue_modes_poles_and_response(fs, mode):
+    # the digital poles are the analogue mode's sampled, exp(s / fs), at any rate; the
+    # response follows the analogue stage 1 - g s^2 / (s^2 + 2 zeta w s + w^2) where it
+    # counts (a bilinear transform prewarped at the mode gave damping 0.0094 for the
+    # first and 0.013 for the third, the response up to 24 dB off)
+    assert_allclose(filter_mode(mode, fs), (mode.frequency, mode.damping), rtol=1e-9)
+    stage = ModeFilter(fs, mode)
+    f = np.linspace(10.0, 0.45 * fs, 4000)
+    s = 2j * np.pi * f
+    w = 2 * np.pi * mode.frequency
+    analogue = 1.0 - mode.gain * s ** 2 / (s ** 2 + 2 * mode.damping * w * s + w * w)
+    h = signal.freqz(stage.b, stage.a, worN=f, fs=fs)[1]
+    assert_allclose(h[0], 1.0, atol=1e-4)
+    k = np.argmin(np.abs(f - mode.frequency))
+    assert_allclose(abs(h[k]), abs(analogue[k]), rtol=0.01)
+    counts = np.abs(analogue) > 0.3
+    assert np.abs(20 * np.log10(np.abs(h[counts] / analogue[counts]))).max() < 2.6
 
 
 def test_decay_fit_ends_each_decay_where_the_next_excitation_begins():
@@ -90,28 +115,46 @@ def test_decay_fit_ends_each_decay_where_the_next_excitation_begins():
     a = decay_ar(y, FS, ON)
     found = resonances(a, FS, ON)
     assert len(found) == 1
-    # the filter's own pole (bilinear, prewarped at the frequency: damping 0.0469)
+    # the filter's own pole (the mode's exactly)
     assert_allclose((found[0][0].frequency, found[0][0].damping),
                     filter_mode(Mode(5000.0, 0.05)), rtol=1e-3)
 
 
 def test_a_heavily_damped_housing_mode_is_identified():
     # damping 0.2 at 3 kHz: the decay lasts about 0.3 ms, yet it is a resonance of the
-    # chain, found and cancelled (its AR peak stands far above BROAD_PEAK_DB)
+    # chain, found and cancelled. Its AR peak (17.5 dB) stands under BROAD_PEAK_DB, which a
+    # flat sensor's broad pole pairs reach, so the peak alone does not take it; the decays
+    # of either half of the stream, fitted apart, give it again, so it is taken
     n = int(0.5 * FS)
     x = np.zeros(n)
     x[300::700] = -1.0
     y = ModeFilter(FS, Mode(3000.0, 0.2)).process(x)
-    strongest = max((m for m, _ in resonances(decay_ar(y, FS, ON), FS, ON)),
-                    key=lambda m: m.peak_db)
-    assert_allclose((strongest.frequency, strongest.damping), filter_mode(Mode(3000.0, 0.2)),
-                    rtol=1e-3)
+    a = decay_ar(y, FS, ON)
+    assert not any(abs(m.frequency / 3000.0 - 1.0) < 0.1 for m, _ in resonances(a, FS, ON))
     eq = BlindEqualiser(FS, EqualiserSettings(enabled=True, fit_seconds=0.25))
     out = np.concatenate([eq.process(y[k:k + 1000]) for k in range(0, n, 1000)])
+    strongest = max(eq.modes, key=lambda m: m.peak_db)
+    assert_allclose((strongest.frequency, strongest.damping), (3000.0, 0.2), rtol=1e-3)
     assert eq.target == 0.0
-    # the impulses come back: each within a sample of where it was struck
+    # the impulses come back: each within a sample of where it was struck (the mode's
+    # numerator, which the inverse of its poles leaves, spreads it over two samples)
     k = np.arange(300 + 700 * 20, n - 10, 700)
-    assert np.all(np.argmin(out[k[:, None] + np.arange(-3, 4)], axis=1) == 3)
+    assert np.all(np.abs(np.argmin(out[k[:, None] + np.arange(-3, 4)], axis=1) - 3) <= 1)
+
+
+def test_a_weak_mode_both_halves_confirm_is_undone():
+    # a 12 kHz mount of damping 0.05 behind a 2 mm spall at 40 rps: its AR peak, about
+    # 6 dB, is under min_peak_db, so the peak alone would leave it, and its ring delays
+    # each impact's apparent time by a quarter period (the width read 4.6% wide, no flag);
+    # the decays of both halves of the fit's stream give it again, so it is undone
+    x = BearingSimulator(B, 2e-3, 40.0, F).read(int(2.0 * FS))
+    e = feed(ModeFilter(FS, Mode(12000.0, 0.05)).process(x), FS, hz=40.0)
+    assert len(e.chain_modes) == 1
+    mode = e.chain_modes[0]
+    assert_allclose((mode.frequency, mode.damping), (12000.0, 0.05), rtol=0.005)
+    assert mode.peak_db < ON.min_peak_db
+    assert_allclose(e.width, feed(x, FS, hz=40.0).width, rtol=0.005)
+    assert not e.flags
 
 
 def test_equaliser_recovers_a_known_mode_and_undoes_it():
@@ -355,15 +398,17 @@ def test_a_ring_left_in_noise_flags_the_width_it_moves():
     assert_allclose(e.width, 2e-3, rtol=0.02)
 
 
-@pytest.mark.parametrize('damping', [0.05, 0.2])
-def test_passages_split_between_flight_and_ring_are_flagged(damping):
-    # a 4.5 mm spall behind a 5 kHz mode, noise of a tenth of its impact: the mode is only
-    # partly undone (0.05) or not found (0.2), most passages take its ring 10-30 samples
-    # after A for D and the median reads 1-1.4 mm; the 90th percentile A-to-D time is
-    # several times the median. The flat sensor with the same noise: 4.5 mm, no flag
+@pytest.mark.parametrize('seed', [7, 8])
+def test_passages_split_between_flight_and_ring_are_flagged(seed):
+    # a 4.5 mm spall behind a 5 kHz mode of damping 0.2, noise of a tenth of its impact:
+    # the mode is not found, most passages take its ring 10-30 samples after A for D and
+    # the median reads 1 mm; the 90th percentile A-to-D time is several times the median.
+    # The flat sensor with the same noise: 4.5 mm, no flag. (Behind a mode of damping
+    # 0.05 three noise draws read 4.2-4.5 mm, unflagged; the bilinear filter of before,
+    # which narrowed that mode to 0.047, split the first of them.)
     x = BearingSimulator(B, 4.5e-3, 20.0, F).read(int(2.0 * FS))
-    noise = np.random.default_rng(7).normal(0.0, 2.3, x.size)
-    e = feed(ModeFilter(FS, Mode(5000.0, damping)).process(x) + noise, FS)
+    noise = np.random.default_rng(seed).normal(0.0, 2.3, x.size)
+    e = feed(ModeFilter(FS, Mode(5000.0, 0.2)).process(x) + noise, FS)
     assert e.width < 0.5 * 4.5e-3
     assert FLAG_SCATTER in e.flags
     e = feed(x + noise, FS)

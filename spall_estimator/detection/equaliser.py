@@ -86,6 +86,23 @@ BROAD_PEAK_DB = 22.0
 RISE_SECONDS = 0.25e-3
 #: rise of that envelope over its least value that marks the next excitation [1]
 RISE_FACTOR = 1.5
+#: a pole pair under the peak thresholds (min_peak_db, BROAD_PEAK_DB) but at least this
+#: high is a resonance where the decays of either half of the fit's stream, fitted
+#: apart, give it again within WEAK_AGREEMENT [dB]: behind a 12 kHz mode of damping 0.05
+#: (general model, 51.2 kHz) the fit found the mode within 0.5% in 51 of 54 runs, its peak
+#: only 4.0-8.4 dB, while a flat sensor's stream gave pole pairs of 3-8.8 dB at 8.8-20
+#: kHz (the bearing's own dynamics, which differ from passage to passage)
+WEAK_PEAK_DB = 3.0
+#: how closely the two halves must agree: relative difference of the frequencies and of
+#: the damping ratios [1]. The 12 kHz mode's halves agreed within 1e-4 and 2%, the flat
+#: sensor's pairs differed by 0.11-0.9% in frequency (issue 12)
+WEAK_AGREEMENT = (5e-4, 0.05)
+#: weak pairs are looked for only up to this fraction of the sample rate [1]: the DAQ's
+#: anti-aliasing filter rings the same after every impact too, from about 0.4 of the rate
+#: (a flat 51.2 kHz stream gave a confirmed pair at 20.4 kHz, 0.399 of it, damping 0.13,
+#: 6.2 dB: its inverse made a 0.75 mm spall's flights unresolvable). At 0.35 a housing's
+#: 9 kHz mode sampled at 25.6 kHz (0.352) was left, 15 of its 54 runs more than 10% off
+WEAK_MAX_FRACTION = 0.375
 
 
 @dataclass(frozen=True)
@@ -240,14 +257,17 @@ def ar_spectrum_db(a: npt.ArrayLike, fs: float, freqs: npt.ArrayLike
     return -20.0 * np.log10(np.maximum(np.abs(h), 1e-300))
 
 
-def resonances(a: npt.ArrayLike, fs: float, settings: EqualiserSettings
-               ) -> list[tuple[ChainMode, complex]]:
+def resonances(a: npt.ArrayLike, fs: float, settings: EqualiserSettings,
+               peak_db: float | None = None) -> list[tuple[ChainMode, complex]]:
     """
     Find the pole pairs of an AR model that are resonances of the chain.
 
     :param a: prediction-error filter.
     :param fs: sample rate [Hz].
     :param settings: the selection thresholds.
+    :param peak_db: None: a pair's peak must reach ``min_peak_db`` (or
+        :data:`BROAD_PEAK_DB` for a broad pair); a number: pairs from this peak up to
+        those thresholds, only [dB] (the weak ones, see :data:`WEAK_PEAK_DB`).
     :returns: ``(mode, pole)`` for each kept pair (the pole in the upper half plane).
     """
     a = np.asarray(a, dtype=np.float64)
@@ -268,7 +288,8 @@ def resonances(a: npt.ArrayLike, fs: float, settings: EqualiserSettings
         if not settings.min_damping <= zeta < settings.max_damping:
             continue
         peak = float(ar_spectrum_db(a, fs, [f_d])[0]) - median
-        if peak < (settings.min_peak_db if zeta < BROAD_DAMPING else BROAD_PEAK_DB):
+        floor = settings.min_peak_db if zeta < BROAD_DAMPING else BROAD_PEAK_DB
+        if (peak < floor) if peak_db is None else not peak_db <= peak < floor:
             continue
         kept.append((ChainMode(f_n, zeta, peak), complex(p)))
     # a pole pair within min_spacing of a stronger one is the model splitting that mode
@@ -664,7 +685,7 @@ class BlindEqualiser:
             if a is None:
                 break
             fitted = True
-            found = resonances(a, self.fs, s)
+            found = self._resonances(a, y)
             if k == s.passes or not found:
                 residual = max([m.peak_db for m, _ in found], default=0.0)
                 break
@@ -725,6 +746,40 @@ class BlindEqualiser:
         self._zi = np.zeros(0)  # rebuilt from the last samples by _apply
         self.fits += 1
         return fitted
+
+    def _resonances(self, a: npt.NDArray[np.float64], y: npt.NDArray[np.float64]
+                    ) -> list[tuple[ChainMode, complex]]:
+        """
+        Give the resonances of the fit ``a`` to ``y``, and the weak ones both halves confirm.
+
+        A weak pole pair (its peak from :data:`WEAK_PEAK_DB` up to the thresholds, under
+        :data:`WEAK_MAX_FRACTION` of the rate) is taken where the decays of each half of
+        ``y``, fitted apart, give the same pair within :data:`WEAK_AGREEMENT`: a chain's
+        mode rings the same after every impact, the bearing's own dynamics do not.
+        """
+        s = self.settings
+        found = resonances(a, self.fs, s)
+        weak = [mp for mp in resonances(a, self.fs, s, WEAK_PEAK_DB)
+                if mp[0].frequency <= WEAK_MAX_FRACTION * self.fs
+                and all(abs(mp[0].frequency / m.frequency - 1.0) > s.min_spacing
+                        for m, _ in found)]
+        if not weak:
+            return found
+        half = y.size // 2
+        fits = [decay_ar(part, self.fs, s) for part in (y[:half], y[half:])]
+        if any(f is None for f in fits):
+            return found
+        halves = [[m for m, _ in resonances(f, self.fs, s, WEAK_PEAK_DB)] for f in fits]
+        df, dz = WEAK_AGREEMENT
+
+        def near(m: ChainMode, others: list[ChainMode]) -> list[ChainMode]:
+            return [o for o in others if abs(o.frequency / m.frequency - 1.0) <= df
+                    and abs(o.damping / m.damping - 1.0) <= dz]
+
+        for mode, pole in weak:
+            if all(near(mode, h) for h in halves):
+                found.append((mode, pole))
+        return sorted(found, key=lambda mp: mp[0].frequency)
 
     def _targets(self, modes: list[ChainMode], z_t: float) -> npt.NDArray[np.float64]:
         """Denominator placing each mode's poles at damping ``z_t`` (0: none)."""

@@ -36,6 +36,7 @@ The measurement chain of a real machine, between the outer ring and the data.
 
 from __future__ import annotations
 
+import cmath
 from dataclasses import dataclass
 import math
 
@@ -111,7 +112,21 @@ def modes_from_lists(frequencies, dampings, gains) -> tuple[Mode, ...]:
 
 class ModeFilter:
     """
-    One mode's stage ``(1 - g) + g T(z)``, streaming, bilinear prewarped at the mode.
+    One mode's stage ``(1 - g) + g T(z)``, streaming, its poles those of the analogue mode.
+
+    The digital poles are the analogue ones sampled, ``exp(s / fs)``: the mode's frequency
+    and damping ratio exactly, whatever the rate. The numerator gives the stage the
+    analogue stage's response at zero frequency (1) and at the mode's natural frequency
+    (``1 - j g / (2 zeta)``), magnitude and phase. Where the stage's response counts (over
+    0.3 of its peak, up to 0.45 of the rate) it is within 2.6 dB of the analogue one at
+    51.2 kHz for modes up to 20 kHz of damping up to 0.2 (6.3 dB near the Nyquist frequency
+    for a 12 kHz mode of damping 0.2 through which 0.7 of the signal passes, where the
+    bilinear transform erred as much), within 0.2 dB at the
+    simulator's cell rates (about 200 kHz). A bilinear transform prewarped at the mode,
+    as before, kept the peak but narrowed the mode near the Nyquist frequency: damping
+    0.02 came out 0.0094 at 8 kHz and 0.0013 at 12 kHz sampled at 25.6 kHz, 0.0052 at
+    20 kHz at 51.2 kHz, its response up to 24 dB off between DC and the peak
+    (BENCHMARKS.md, issue 12).
 
     :param fs: rate it acts at [Hz].
     :param mode: the mode; its frequency below fs/2.
@@ -136,11 +151,16 @@ class ModeFilter:
         if not 0.0 < mode.frequency < fs / 2.0:
             raise ValueError(f'mode {mode.frequency:g} Hz must lie in (0, {fs / 2:g} Hz)')
         w = 2.0 * math.pi * mode.frequency
-        wd = 2.0 * fs * math.tan(w / (2.0 * fs))
         z = mode.damping
-        num = [(1.0 - mode.gain), 2.0 * z * wd, wd * wd]
-        b, a = signal.bilinear(num, [1.0, 2.0 * z * wd, wd * wd], fs=fs)
-        self.b, self.a = b, a
+        pole = cmath.exp(w * complex(-z, math.sqrt(1.0 - z * z)) / fs)
+        a = np.array([1.0, -2.0 * pole.real, abs(pole) ** 2])
+        # b0 + b1 e^-jt + b2 e^-2jt = A(e^jt) H at t = w / fs, and sum(b) = sum(a) at DC
+        t = w / fs
+        k = np.arange(3)
+        target = complex(a @ np.exp(-1j * t * k)) * complex(1.0, -mode.gain / (2.0 * z))
+        system = np.array([np.ones(3), np.cos(t * k), -np.sin(t * k)])
+        self.b = np.linalg.solve(system, [a.sum(), target.real, target.imag])
+        self.a = a
 
     def process(self, x: npt.ArrayLike) -> npt.NDArray[np.float64]:
         """

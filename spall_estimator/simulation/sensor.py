@@ -165,7 +165,7 @@ def Resonance(fs: float, natural_hz: float, damping: float) -> ModeFilter:  # no
     Base-excitation transmissibility of a single-mode structure, streaming.
 
     ``H(s) = (2 zeta w s + w^2) / (s^2 + 2 zeta w s + w^2)``: the sensor's acceleration for
-    the ring's, discretised by the bilinear transform prewarped at the resonance.
+    the ring's, discretised with its poles exact (see the ModeFilter).
 
     :param fs: sample rate [Hz].
     :param natural_hz: natural frequency [Hz], below fs/2.
