@@ -25,7 +25,7 @@ from spall_estimator.detection.equaliser import BlindEqualiser, decay_ar, resona
 from spall_estimator.detection.equaliser import EqualiserSettings, StreamResampler
 from spall_estimator.detection.equaliser import machine_tones, remove_tones
 from spall_estimator.estimation.estimator import FLAG_CHAIN, FLAG_DISAGREE, FLAG_SCATTER
-from spall_estimator.estimation.estimator import RING_SHARE
+from spall_estimator.estimation.estimator import RING_SHARE, SWITCH_PASSAGES
 from spall_estimator.estimation.estimator import SpallEstimator
 from spall_estimator.estimation.estimator import timing_model
 from spall_estimator.physics.bearing import Bearing
@@ -416,24 +416,36 @@ def test_passages_split_between_flight_and_ring_are_flagged(seed):
     assert_allclose(e.width, 4.5e-3, rtol=0.02)
 
 
-def test_passages_that_time_the_de_stress_ring_are_flagged_by_the_ensemble():
+@pytest.mark.parametrize('hz', [10.0, 40.0])
+def test_passages_that_time_the_de_stress_ring_are_flagged_and_overruled(hz):
     # behind an 8 kHz mount (damping 0.05) in white noise of a third of the impact, a 3 mm
-    # spall's single passages took the ring the de-stress excites for D (a quarter of the
-    # width, no flag before); the tracked impacts' ensemble, which checks the passages
-    # where their impacts are near the noise, times the flight: the two disagree
-    x = BearingSimulator(B, 3e-3, 10.0, F).read(int(10.0 * FS))
+    # spall's single passages take the ring the de-stress excites for D (a quarter of the
+    # width, unflagged once); the tracked impacts' ensemble, which checks the passages
+    # where their impacts are near the noise, times the flight: the two disagree. At 40
+    # rps the check's ensemble holds over SWITCH_PASSAGES passages and gives the width; at
+    # 10 rps (about 130 passages in its 4 s) the passages keep it, flagged
+    x = BearingSimulator(B, 3e-3, hz, F).read(int(10.0 * FS))
     probe = SpallEstimator(B, FS, F, window_passes=10_000,
                            equaliser=EqualiserSettings(enabled=False))
     for k in range(0, x.size - 1023, 1024):
-        probe.process(x[k:k + 1024], k / FS, 10.0)
+        probe.process(x[k:k + 1024], k / FS, hz)
     peak = np.median([np.abs(x[i - 1:i + 2]).max()
                       for i in (int(round(p.t_d * FS)) for p in probe.passes)])
     noise = np.random.default_rng(3109).normal(0.0, peak / 3.0, x.size)
-    e = feed(ModeFilter(FS, Mode(8000.0, 0.05)).process(x) + noise, FS, hz=10.0)
-    assert e.basis == 'passages' and abs(e.width / 3e-3 - 1.0) > 0.5
+    est = SpallEstimator(B, FS, F, window_passes=10_000, equaliser=ON)
+    y = ModeFilter(FS, Mode(8000.0, 0.05)).process(x) + noise
+    for k in range(0, y.size - 1023, 1024):
+        est.process(y[k:k + 1024], k / FS, hz)
+    assert abs(np.median([p.width for p in est.passes]) / 3e-3 - 1.0) > 0.5
+    e = est.estimate()
     assert FLAG_DISAGREE in e.flags
+    if hz == 40.0:
+        assert e.basis == 'ensemble' and e.n_passes >= SWITCH_PASSAGES
+        assert_allclose(e.width, 3e-3, rtol=0.03)
+    else:
+        assert e.basis == 'passages' and abs(e.width / 3e-3 - 1.0) > 0.5
     # the flat sensor with the same noise: passages and ensemble agree
-    flat = feed(x + noise, FS, hz=10.0)
+    flat = feed(x + noise, FS, hz=hz)
     assert FLAG_DISAGREE not in flat.flags
     assert_allclose(flat.width, 3e-3, rtol=0.03)
 

@@ -81,7 +81,8 @@ FLAG_SCATTER = 'timing_scattered'
 #: the single passages' median A-to-D time and the ensemble's (the tracked impacts aligned
 #: and averaged, resolved, its impact sharp) differ by more than DISAGREE_SHARE of the
 #: former, where the passages' impacts are near the noise (CROSS_SNR): one of the two timed
-#: another event for D (behind a mount in noise, the ring the de-stress excites)
+#: another event for D (behind a mount in noise, the passages the ring the de-stress
+#: excites); the estimate is the ensemble's where it averages SWITCH_PASSAGES passages
 FLAG_DISAGREE = 'ensemble_disagrees'
 
 #: what an estimate rests on: the median of single passages, or the ensemble of aligned
@@ -155,12 +156,20 @@ SCATTER_RATIO = 2.5
 SCATTER_MIN_PASSES = 10
 
 #: relative difference of the single passages' median A-to-D time and the ensemble's
-#: (resolved, its impact sharp) beyond which FLAG_DISAGREE is set [1]. Where both time the
-#: same events they agree to 0.5%; behind an 8 kHz mount in noise (impact-to-noise ratio
-#: 3) a 3 mm spall's passages took the de-stress's ring for D (248 us against the
-#: ensemble's 1922 us: -74%, unflagged before); ensembles smeared by the mount (sharpness
-#: 0.57-0.66) read 23-77% short where the passages were right
+#: (resolved, its impact sharp) beyond which FLAG_DISAGREE is set (and, see
+#: SWITCH_PASSAGES, the ensemble's width taken) [1]. Where both time the same events they
+#: agree to 0.5%; behind an 8 kHz mount in noise (impact-to-noise ratio 3) a 3 mm
+#: spall's passages took the de-stress's ring for D (248 us against the ensemble's 1922
+#: us: -74%, unflagged before; the ensemble +1.5%); ensembles smeared by the mount
+#: (sharpness 0.57-0.66) read 23-77% short where the passages were right
 DISAGREE_SHARE = 0.1
+#: a disagreeing ensemble gives the estimate (else the passages do, flagged) once it
+#: averages this many passages [1] (its noise down 16 times): over the chain noise grid
+#: (10 s, the check's ensemble of 4 s: 127-560 passages) every ensemble taken at an
+#: impact-to-noise ratio of 3 read within 4.4% where the passages had read 12-86% off;
+#: in the 2 s chain grid ensembles of 56-239 passages behind a gear mount at 25.6 kHz
+#: read 14-49% wide where the passages were within 7% (BENCHMARKS.md)
+SWITCH_PASSAGES = 256
 #: the ensemble checks the single passages while their median impact is under this many
 #: noise stds [1]
 CROSS_SNR = 8.0
@@ -716,15 +725,18 @@ class SpallEstimator:
                 flags.add(FLAG_LOW_DETECTION)
         trusted = len(widths) >= 6 and FLAG_LOW_DETECTION not in flags
         ens, line, amplitude = (None, math.nan, math.nan) if trusted else self._ensemble()
+        check = None
         if trusted and self._cross_checking():
             # impacts near the noise: the tracked impacts' ensemble checks the single
-            # passages (it does not replace them); an ensemble whose impact is not sharp
-            # was smeared by the chain, and is no evidence against them
+            # passages; an ensemble whose impact is not sharp was smeared by the chain, and
+            # is no evidence against them
             check = self._ensemble()[0]
             if check is not None and check.resolved and \
                     check.sharpness >= self._detector.settings.impact_sharpness and \
                     abs(check.tti_ad - tti) > DISAGREE_SHARE * tti:
                 flags.add(FLAG_DISAGREE)
+            else:
+                check = None
         chain = {'chain_modes': eq.modes, 'chain_noise_gain': eq.noise_gain,
                  'chain_tones': tuple(float(f) for f in eq.tones),
                  'sharpness': sharpness, 'flight_ring': ring, 'snr': self._snr(ens),
@@ -742,6 +754,10 @@ class SpallEstimator:
             flags.add(FLAG_UNRESOLVED)
             return Estimate(bound, (0.0, bound), tti, len(widths), self.n_rejected,
                             self.method, tuple(sorted(flags)), self._impact_peak(), **chain)
+        if check is not None and check.count >= SWITCH_PASSAGES:
+            # a sharp ensemble of many passages that disagrees: the passages timed another
+            # event for D (the de-stress's ring behind a mount); its width, and the flag
+            return self._ensemble_estimate(check, flags, chain)
         periodic = line >= LINE_DB
         if ens is not None and ens.resolved and periodic:
             return self._ensemble_estimate(ens, flags, chain)
