@@ -769,7 +769,9 @@ class BlindEqualiser:
         fits = [decay_ar(part, self.fs, s) for part in (y[:half], y[half:])]
         if any(f is None for f in fits):
             return found
-        halves = [[m for m, _ in resonances(f, self.fs, s, WEAK_PEAK_DB)] for f in fits]
+        # a half may see the pair over the threshold the whole fit missed
+        halves = [[m for m, _ in resonances(f, self.fs, s)
+                   + resonances(f, self.fs, s, WEAK_PEAK_DB)] for f in fits]
         df, dz = WEAK_AGREEMENT
 
         def near(m: ChainMode, others: list[ChainMode]) -> list[ChainMode]:

@@ -121,12 +121,11 @@ class ModeFilter:
     0.3 of its peak, up to 0.45 of the rate) it is within 2.6 dB of the analogue one at
     51.2 kHz for modes up to 20 kHz of damping up to 0.2 (6.3 dB near the Nyquist frequency
     for a 12 kHz mode of damping 0.2 through which 0.7 of the signal passes, where the
-    bilinear transform erred as much), within 0.2 dB at the
-    simulator's cell rates (about 200 kHz). A bilinear transform prewarped at the mode,
-    as before, kept the peak but narrowed the mode near the Nyquist frequency: damping
-    0.02 came out 0.0094 at 8 kHz and 0.0013 at 12 kHz sampled at 25.6 kHz, 0.0052 at
-    20 kHz at 51.2 kHz, its response up to 24 dB off between DC and the peak
-    (BENCHMARKS.md, issue 12).
+    bilinear transform erred as much), within 0.2 dB at the simulator's cell rates (about
+    200 kHz). A bilinear transform prewarped at the mode, as before, kept the peak but
+    narrowed the mode near the Nyquist frequency: damping 0.02 came out 0.0094 at 8 kHz
+    and 0.0013 at 12 kHz sampled at 25.6 kHz, 0.0052 at 20 kHz at 51.2 kHz, its response
+    up to 24 dB off between DC and the peak (BENCHMARKS.md, issue 12).
 
     :param fs: rate it acts at [Hz].
     :param mode: the mode; its frequency below fs/2.
