@@ -112,9 +112,23 @@ def settle(feed):
     feed.spin(1.3)  # one diagnostics period
 
 
+def settle_for_width(feed, than=0, seconds=15.0):
+    """
+    Settle, then spin until more than ``than`` widths have arrived (at most ``seconds``).
+
+    The estimator runs in a process of its own: on a loaded machine its widths can arrive
+    after the diagnostics period (a fresh-clone run beside other work had none 1.3 s after
+    40 frames).
+    """
+    settle(feed)
+    end = time.monotonic() + seconds
+    while len(feed.widths) <= than and time.monotonic() < end:
+        feed.spin(0.1)
+
+
 def test_every_kind_of_bad_frame_is_dropped_and_counted(feed):
     feed.good(60)
-    settle(feed)
+    settle_for_width(feed)
     assert feed.widths and abs(feed.widths[-1] / 2e-3 - 1) < 0.05
     n_widths = len(feed.widths)
     stamp = divmod(BASE_NS + 10 ** 10, 1_000_000_000)
@@ -138,7 +152,7 @@ def test_every_kind_of_bad_frame_is_dropped_and_counted(feed):
     assert int(feed.values('spall_estimator: Input stream')['Sample rate mismatches']) == 1
     # good frames again: estimates resume, correct
     feed.good(60)
-    settle(feed)
+    settle_for_width(feed, n_widths)
     assert len(feed.widths) > n_widths and abs(feed.widths[-1] / 2e-3 - 1) < 0.05
 
 
@@ -198,14 +212,14 @@ def test_bad_speed_is_reported_and_recovered(feed, hz, joint, flag):
     assert status.level == DiagnosticStatus.WARN
     assert not feed.widths  # nothing was estimated from frames without a valid speed
     feed.good(60)
-    settle(feed)
+    settle_for_width(feed)
     assert feed.widths and abs(feed.widths[-1] / 2e-3 - 1) < 0.05
     assert flag not in feed.values('spall_estimator: Spall estimate')['Flags']
 
 
 def test_stamps_backwards_and_no_speed_at_all(feed):
     feed.good(40)
-    settle(feed)
+    settle_for_width(feed)
     assert feed.widths
     # stamps jump back by a second while seq goes on: the stream restarts, nothing breaks
     back = next(feed.frames)
@@ -234,7 +248,7 @@ def test_stamps_backwards_and_no_speed_at_all(feed):
     assert 'speed_missing' in feed.values('spall_estimator: Spall estimate')['Flags']
     assert len(feed.widths) == n
     feed.good(60)
-    settle(feed)
+    settle_for_width(feed, n)
     assert len(feed.widths) > n and abs(feed.widths[-1] / 2e-3 - 1) < 0.05
 
 
