@@ -52,7 +52,7 @@ from spall_estimator.detection.ensemble import EnsembleSettings
 from spall_estimator.detection.equaliser import EqualiserSettings
 from spall_estimator.estimation.estimator import SpallEstimator, timing_model
 from spall_estimator.physics.bearing import Bearing
-from spall_estimator.simulation.chain import Mode, ModeFilter, Tones, warmed
+from spall_estimator.simulation.chain import Mode, ModeFilter, through_modes, Tones, warmed
 from spall_estimator.simulation.phenomenological import passage_signal
 from spall_estimator.simulation.sensor import SensorOptions
 from spall_estimator.simulation.simulator import BearingSimulator
@@ -125,9 +125,7 @@ def chain_signal(width, mass, hz, seconds, cache, fs, chain):
         x, _ = simulate(width, mass, hz, seconds, cache, fs)
         speeds = [hz] * (x.size // 1024)
     flat = x
-    for mode in chain.get('modes', ()):
-        if mode.frequency < 0.5 * fs:
-            x = ModeFilter(fs, mode).process(x)
+    x = through_modes(x, fs, chain.get('modes', ()))
     x = with_tones(x, fs, hz, chain)
     return x, speeds, flat
 
@@ -196,10 +194,12 @@ def oracle_inverse(sig, flat, fs, chain, noise_std):
     n = sig.size
     f = np.fft.rfftfreq(n, 1.0 / fs)
     h = np.ones(f.size, dtype=complex)
+    s = 2j * np.pi * f
     for mode in chain.get('modes', ()):
-        if mode.frequency < 0.5 * fs:
-            filt = ModeFilter(fs, mode)
-            h *= signal.freqz(filt.b, filt.a, worN=f, fs=fs)[1]
+        # the analogue mode, (1 - g) + g T(s), as through_modes applies it
+        w = 2.0 * np.pi * mode.frequency
+        zw = 2.0 * mode.damping * w
+        h *= (1.0 - mode.gain) + mode.gain * (zw * s + w * w) / (s * s + zw * s + w * w)
     fx, pxx = signal.welch(flat, fs, nperseg=1024)
     s_x = np.interp(f, fx, pxx) * n * fs / 2.0          # |X|^2 scale of an rfft of n samples
     s_n = max(noise_std ** 2 * n, 1e-9 * float(s_x.max()))
@@ -276,14 +276,15 @@ def chain_counts(sel):
 WARMING = {'mount_5k_warming': Mode(5000.0, 0.05), 'mount_8k_warming': Mode(8000.0, 0.02)}
 
 
-def warming_signal(x, fs, mode, shift, tau):
+def warming_signal(x, fs, mode, shift, tau, oversample=4):
     """Return ``x`` through a mode whose frequency warms (retuned every 1024 samples)."""
-    stage = ModeFilter(fs, mode)
-    out = np.empty_like(x)
-    for k in range(0, x.size, 1024):
-        stage.retune(warmed(mode, shift, tau, k / fs))
-        out[k:k + 1024] = stage.process(x[k:k + 1024])
-    return out
+    fine = signal.resample_poly(x, oversample, 1)
+    stage = ModeFilter(oversample * fs, mode)
+    block = 1024 * oversample
+    for k in range(0, fine.size, block):
+        stage.retune(warmed(mode, shift, tau, k / (oversample * fs)))
+        fine[k:k + block] = stage.process(fine[k:k + block])
+    return signal.resample_poly(fine, 1, oversample)[:x.size]
 
 
 def run_warming_case(case):

@@ -29,7 +29,8 @@ from spall_estimator.estimation.estimator import RING_SHARE, SWITCH_PASSAGES
 from spall_estimator.estimation.estimator import SpallEstimator
 from spall_estimator.estimation.estimator import timing_model
 from spall_estimator.physics.bearing import Bearing
-from spall_estimator.simulation.chain import Mode, ModeFilter, SpeedSchedule, Tones
+from spall_estimator.simulation.chain import Mode, ModeFilter, SpeedSchedule, through_modes
+from spall_estimator.simulation.chain import Tones
 from spall_estimator.simulation.chain import warmed
 from spall_estimator.simulation.phenomenological import passage_signal
 from spall_estimator.simulation.sensor import SensorOptions
@@ -100,6 +101,76 @@ def test_mode_filter_has_the_analogue_modes_poles_and_response(fs, mode):
     assert np.abs(20 * np.log10(np.abs(h[counts] / analogue[counts]))).max() < 2.6
 
 
+def analogue_stage(mode, f):
+    """Response of the analogue stage (1 - g) + g T(s) of a mode at ``f`` [Hz]."""
+    s = 2j * np.pi * np.asarray(f)
+    w = 2 * np.pi * mode.frequency
+    return 1.0 - mode.gain * s ** 2 / (s ** 2 + 2 * mode.damping * w * s + w * w)
+
+
+def transfer(x, y, fs, f):
+    """Measured transfer function from ``x`` to ``y`` at ``f`` [Hz] (Welch, H1)."""
+    fw, pxy = signal.csd(x, y, fs=fs, nperseg=2048)
+    pxx = signal.welch(x, fs=fs, nperseg=2048)[1]
+    return np.interp(f, fw, (pxy / pxx).real) + 1j * np.interp(f, fw, (pxy / pxx).imag)
+
+
+def test_through_modes_is_the_analogue_chain_where_a_stage_at_the_rate_is_not():
+    # a 2 kHz mode of damping 0.2 behind a 25.6 kHz DAQ: applied at four times the rate,
+    # the chain's response is the analogue stage's within 0.3 dB and 0.05 rad up to 0.4
+    # of the rate; one stage at the rate itself matches it only at zero frequency and at
+    # the mode, and falls 4 dB under it by 10 kHz (where the equaliser's roll-off
+    # correction, which assumes the analogue mode, would then be judged wrongly)
+    fs = 25600.0
+    mode = Mode(2000.0, 0.2)
+    x = np.random.default_rng(5).normal(size=int(4.0 * fs))
+    f = np.linspace(200.0, 0.4 * fs, 200)
+    h = transfer(x, through_modes(x, fs, [mode]), fs, f)
+    ref = analogue_stage(mode, f)
+    assert np.abs(20 * np.log10(np.abs(h / ref))).max() < 0.3
+    assert np.abs(np.angle(h / ref)).max() < 0.05
+    h_rate = transfer(x, ModeFilter(fs, mode).process(x), fs, f)
+    band = (f > 5000.0) & (f < 10000.0)
+    assert 20 * np.log10(np.abs(h_rate[band] / ref[band])).min() < -3.0
+    # a mode above the Nyquist frequency still shapes the band below it
+    h_high = transfer(x, through_modes(x, fs, [Mode(20000.0, 0.05)]), fs, f)
+    assert_allclose(np.abs(h_high), np.abs(analogue_stage(Mode(20000.0, 0.05), f)),
+                    rtol=0.03)
+
+
+@pytest.mark.parametrize('fs, mode', [(25600.0, Mode(8000.0, 0.05)),
+                                      (25600.0, Mode(2000.0, 0.2)),
+                                      (51200.0, Mode(12000.0, 0.02))])
+def test_behind_an_analogue_mode_the_equaliser_gives_the_impacts_spectrum_back(fs, mode):
+    # impulses (impacts) through an analogue mode: the inverse of the fitted poles alone
+    # leaves the mode's roll-off towards the Nyquist frequency (an 8 kHz mode at
+    # 25.6 kHz: -6 dB at 10 kHz), which blunts each impact; with the roll-off restored
+    # the output's spectrum is the impulses' within 1 dB from 500 Hz to 0.4 of the rate
+    # (the correction raises the spread between the impacts by under 10%)
+    # (on a slow swell, as the ring's motion between impacts); the spectra compared at
+    # the impulses' harmonics, over a whole number of periods
+    n = int(1.0 * fs)
+    period = int(fs / 73.0)
+    x = 0.2 * np.sin(2 * np.pi * fs / period / 2 * np.arange(n) / fs)
+    x[300::period] -= 1.0
+    y = through_modes(x, fs, [mode])
+    start, count = int(0.1 * fs), 60
+    f = np.arange(1, period // 2) * fs / period
+    band = (f >= 500.0) & (f <= 0.4 * fs)
+    ref = np.fft.rfft(x[start:start + count * period])[count::count][:f.size]
+    gains = {}
+    for rolloff in (True, False):
+        eq = BlindEqualiser(fs, EqualiserSettings(enabled=True, rolloff=rolloff))
+        out = np.concatenate([eq.process(y[k:k + 1024]) for k in range(0, n, 1024)])
+        assert_allclose([(m.frequency, m.damping) for m in eq.modes],
+                        [(mode.frequency, mode.damping)], rtol=0.02)
+        spec = np.fft.rfft(out[start:start + count * period])[count::count][:f.size]
+        gains[rolloff] = 20 * np.log10(np.abs(spec[band] / ref[band]))
+    assert np.abs(gains[True]).max() < 1.0
+    if mode.frequency == 8000.0:
+        assert gains[False][-1] < -4.0
+
+
 def test_decay_fit_ends_each_decay_where_the_next_excitation_begins():
     # each passage excites a 5 kHz, 0.05 mode three times: a pulse (the de-stress), 1.2 ms
     # later the impact, 0.3 ms after it a bounce 1.6 times as strong; a decay fitted
@@ -148,13 +219,30 @@ def test_a_weak_mode_both_halves_confirm_is_undone():
     # each impact's apparent time by a quarter period (the width read 4.6% wide, no flag);
     # the decays of both halves of the fit's stream give it again, so it is undone
     x = BearingSimulator(B, 2e-3, 40.0, F).read(int(2.0 * FS))
-    e = feed(ModeFilter(FS, Mode(12000.0, 0.05)).process(x), FS, hz=40.0)
+    e = feed(through_modes(x, FS, [Mode(12000.0, 0.05)]), FS, hz=40.0)
     assert len(e.chain_modes) == 1
     mode = e.chain_modes[0]
     assert_allclose((mode.frequency, mode.damping), (12000.0, 0.05), rtol=0.005)
     assert mode.peak_db < ON.min_peak_db
     assert_allclose(e.width, feed(x, FS, hz=40.0).width, rtol=0.005)
     assert not e.flags
+
+
+def test_a_mode_hidden_behind_a_stronger_lower_one_is_undone_too():
+    # a housing of 3 and 9 kHz (damping 0.05 each) sampled at 25.6 kHz behind a 3 mm spall
+    # at 20 rps: the first fit gives the 9 kHz pair exactly but under 1 dB over its
+    # spectrum's median, behind the 3 kHz mode; left in, its ring took a bounce after
+    # the impact for A and D (the width read 72% short, no flag). Once the 3 kHz mode is
+    # undone the refit gives it again, both halves of the stream agree, and it is undone
+    fs = 25600.0
+    x = BearingSimulator(B, 3e-3, 20.0, F, sample_rate=fs).read(int(2.0 * fs))
+    y = through_modes(x, fs, [Mode(3000.0, 0.05), Mode(9000.0, 0.05)])
+    e = feed(y, fs)
+    assert len(e.chain_modes) == 2
+    assert_allclose([(m.frequency, m.damping) for m in e.chain_modes],
+                    [(3000.0, 0.05), (9000.0, 0.05)], rtol=0.06)
+    assert_allclose(e.width, 3e-3, rtol=0.03)
+    assert_allclose(e.width, feed(x, fs).width, rtol=0.01)
 
 
 def test_equaliser_recovers_a_known_mode_and_undoes_it():
@@ -326,9 +414,9 @@ def test_a_dominant_mode_is_cancelled_alone():
     # decay fit of the first pass also gave a pole pair near 10 kHz (damping 0.1) that is
     # not in the chain, and cancelling it took 14% off the width: refitted after the
     # strongest mode is cancelled (deflation), only the chain's mode is found
-    # (the mount applied at the output rate, as the evaluation's chain grid does)
+    # (the mount applied to the sampled signal, as the evaluation's chain grid does)
     x = BearingSimulator(B, 1.5e-3, 40.0, F).read(int(1.5 * FS))
-    e = feed(ModeFilter(FS, Mode(2000.0, 0.02)).process(x), FS, hz=40.0)
+    e = feed(through_modes(x, FS, [Mode(2000.0, 0.02)]), FS, hz=40.0)
     assert [round(m.frequency / 100.0) for m in e.chain_modes] == [20]
     assert_allclose(e.chain_modes[0].damping, 0.02, rtol=0.1)
     assert_allclose(e.width, 1.5e-3, rtol=0.05)
@@ -389,7 +477,7 @@ def test_a_ring_left_in_noise_flags_the_width_it_moves():
     # The flat sensor with the same noise keeps its width and no flag
     x = BearingSimulator(B, 2e-3, 20.0, F).read(int(2.0 * FS))
     noise = np.random.default_rng(7).normal(0.0, 1.18, x.size)
-    e = feed(ModeFilter(FS, Mode(5000.0, 0.05)).process(x) + noise, FS)
+    e = feed(through_modes(x, FS, [Mode(5000.0, 0.05)]) + noise, FS)
     assert e.flight_ring > RING_SHARE
     assert FLAG_CHAIN in e.flags
     e = feed(x + noise, FS)
@@ -408,7 +496,7 @@ def test_passages_split_between_flight_and_ring_are_flagged(seed):
     # which narrowed that mode to 0.047, split the first of them.)
     x = BearingSimulator(B, 4.5e-3, 20.0, F).read(int(2.0 * FS))
     noise = np.random.default_rng(seed).normal(0.0, 2.3, x.size)
-    e = feed(ModeFilter(FS, Mode(5000.0, 0.2)).process(x) + noise, FS)
+    e = feed(through_modes(x, FS, [Mode(5000.0, 0.2)]) + noise, FS)
     assert e.width < 0.5 * 4.5e-3
     assert FLAG_SCATTER in e.flags
     e = feed(x + noise, FS)
@@ -433,7 +521,7 @@ def test_passages_that_time_the_de_stress_ring_are_flagged_and_overruled(hz):
                       for i in (int(round(p.t_d * FS)) for p in probe.passes)])
     noise = np.random.default_rng(3109).normal(0.0, peak / 3.0, x.size)
     est = SpallEstimator(B, FS, F, window_passes=10_000, equaliser=ON)
-    y = ModeFilter(FS, Mode(8000.0, 0.05)).process(x) + noise
+    y = through_modes(x, FS, [Mode(8000.0, 0.05)]) + noise
     for k in range(0, y.size - 1023, 1024):
         est.process(y[k:k + 1024], k / FS, hz)
     assert abs(np.median([p.width for p in est.passes]) / 3e-3 - 1.0) > 0.5
@@ -586,7 +674,7 @@ def test_a_broad_housing_mode_does_not_hide_the_impact_behind_its_overshoot():
     bearing = Bearing(inner_mass=40.0)
     load = 40.0 * bearing.gravity
     x = BearingSimulator(bearing, 2e-3, 40.0, load).read(int(1.0 * FS))
-    y = ModeFilter(FS, Mode(5000.0, 0.2)).process(x)
+    y = through_modes(x, FS, [Mode(5000.0, 0.2)])
     est = SpallEstimator(bearing, FS, load, window_passes=10_000, equaliser=ON)
     for k in range(0, y.size - 1023, 1024):
         est.process(y[k:k + 1024], k / FS, 40.0)

@@ -154,6 +154,8 @@ class EqualiserSettings:
         spectrum within ``tone_background_hz`` [dB] that are not harmonics of the
         ball-pass frequency (the impacts' own lines); 0 keeps them.
     :param tone_background_hz: half width of the band a line is measured against [Hz].
+    :param rolloff: where the modes' poles are undone in full, also restore their
+        roll-off towards the Nyquist frequency (:func:`rolloff_gain`) [bool].
     """
 
     enabled: bool = True
@@ -180,6 +182,7 @@ class EqualiserSettings:
     wiener_seconds: float = 2.5e-3
     tone_db: float = 20.0
     tone_background_hz: float = 50.0
+    rolloff: bool = True
 
 
 @dataclass(frozen=True)
@@ -363,9 +366,68 @@ def wiener_fir(y: npt.ArrayLike, fs: float, half: int, min_hz: float
     floor = float(np.median(pxx[band])) if np.any(band) else 0.0
     gain = np.clip(1.0 - WIENER_OVERSUBTRACT * floor / np.maximum(pxx, 1e-300), 0.0, 1.0)
     gain[f < min_hz] = 1.0
-    w = np.fft.fftshift(np.fft.irfft(gain, 2 * half))
+    return zero_phase_fir(gain, half)
+
+
+def zero_phase_fir(gain: npt.ArrayLike, half: int) -> npt.NDArray[np.float64]:
+    """
+    Symmetric FIR of a real gain given on the ``half + 1`` frequencies ``k fs / (2 half)``.
+
+    :param gain: the gain from zero to the Nyquist frequency [1].
+    :param half: half length of the FIR [samples].
+    :returns: ``2 half + 1`` taps (Hann-windowed), unit gain at zero frequency.
+    """
+    w = np.fft.fftshift(np.fft.irfft(np.asarray(gain, dtype=np.float64), 2 * half))
     taps = np.concatenate([w, w[:1]]) * np.hanning(2 * half + 3)[1:-1]
     return taps / taps.sum()
+
+
+#: largest gain the roll-off correction gives [1] (+12 dB)
+ROLLOFF_MAX_GAIN = 4.0
+#: largest rise of the stream's robust spread (its noise) the correction may cause [1]
+ROLLOFF_MAX_RISE = 1.1
+#: band of the roll-off correction, as fractions of the sample rate [1]: in full up to
+#: the first, faded out (raised cosine) by the second, where the DAQ's anti-aliasing
+#: filter leaves only noise
+ROLLOFF_BAND = (0.4, 0.45)
+
+
+def rolloff_gain(modes: tuple[ChainMode, ...] | list[ChainMode], fs: float,
+                 freqs: npt.ArrayLike) -> npt.NDArray[np.float64]:
+    """
+    Give the gain that restores what the inverse of the modes' poles leaves low-passed.
+
+    A mode of the chain is analogue, the base-excitation transmissibility
+    ``T(s) = (2 zeta w s + w^2) / (s^2 + 2 zeta w s + w^2)`` (:mod:`simulation.chain`):
+    above its frequency its response keeps falling towards the Nyquist frequency, which
+    the digital inverse of its poles, ``A(z) / A(1)``, does not undo: ``T A / A(1)`` is a
+    delay of about a sample and, for a lightly damped mode, a roll-off that hardly
+    depends on the mode, -7 dB at 0.4 of the rate (a 10 kHz mode of damping 0.05: -1.6 dB
+    at 10 kHz sampled at 51.2 kHz, -7.1 dB sampled at 25.6 kHz), which takes the
+    sharpness off each impact. The gain is ``1 / |T A / A(1)|`` over the modes, at most
+    :data:`ROLLOFF_MAX_GAIN`, faded to one over :data:`ROLLOFF_BAND`.
+
+    :param modes: the modes undone.
+    :param fs: sample rate [Hz].
+    :param freqs: frequencies [Hz].
+    :returns: the gain at each frequency [1].
+    """
+    f = np.asarray(freqs, dtype=np.float64)
+    s = 2j * np.pi * f
+    z = np.exp(-2j * np.pi * f / fs)
+    left = np.ones(f.shape, dtype=complex)
+    for m in modes:
+        w = 2.0 * math.pi * m.frequency
+        pole = complex(np.exp(w * complex(-m.damping, math.sqrt(1.0 - m.damping ** 2)) / fs))
+        a = np.array([1.0, -2.0 * pole.real, abs(pole) ** 2])
+        zw = 2.0 * m.damping * w
+        left *= (zw * s + w * w) / (s * s + zw * s + w * w) \
+            * (a[0] + a[1] * z + a[2] * z * z) / a.sum()
+    gain = np.minimum(1.0 / np.maximum(np.abs(left), 1e-12), ROLLOFF_MAX_GAIN)
+    lo, hi = ROLLOFF_BAND[0] * fs, ROLLOFF_BAND[1] * fs
+    fade = np.clip((hi - f) / (hi - lo), 0.0, 1.0)
+    fade = 0.5 - 0.5 * np.cos(np.pi * fade)
+    return 1.0 + (gain - 1.0) * fade
 
 
 #: a line within this many frequency bins of a ball-pass harmonic is the impacts' own [1]
@@ -678,6 +740,7 @@ class BlindEqualiser:
         residual = 0.0
         y0 = y
         fitted = False
+        hidden: list[ChainMode] = []
         for k in range(s.passes + 1):
             if not np.any(y):
                 break
@@ -705,16 +768,29 @@ class BlindEqualiser:
                     confirmed = [(c, mp) for c in candidates for mp in found
                                  if abs(mp[0].frequency / c[0].frequency - 1.0)
                                  <= s.min_spacing]
-                    if not confirmed:
-                        residual = max([m.peak_db for m, _ in found], default=0.0)
-                        break
-                    c, take = max(confirmed, key=lambda cm: cm[1][0].peak_db)
-                    candidates = [mp for mp in candidates if mp is not c]
+                    if confirmed:
+                        c, take = max(confirmed, key=lambda cm: cm[1][0].peak_db)
+                        candidates = [mp for mp in candidates if mp is not c]
+                    else:
+                        fresh = self._hidden(found, modes, y)
+                        if not fresh:
+                            residual = max([m.peak_db for m, _ in found], default=0.0)
+                            break
+                        take = max(fresh, key=lambda mp: mp[0].peak_db)
+                        hidden.append(take[0])
                 found = [take]
             for mode, pole in found:
                 modes.append(mode)
                 poles.append(pole)
             y = signal.lfilter(inverse_fir([p for _, p in found]), [1.0], y)
+        if hidden:
+            # a pair taken before a hidden mode was found may have been that mode merged
+            # with the bearing's ring (4.1 kHz, damping 0.11, before a 5 kHz mode of 0.05
+            # at 25.6 kHz: both undone, the width 16% short): each must be found again
+            # in the stream with all the others undone
+            kept = [j for j, m in enumerate(modes) if m in hidden
+                    or self._seen_alone(j, poles, y0)]
+            modes, poles = [modes[j] for j in kept], [poles[j] for j in kept]
         self.modes = tuple(sorted(modes, key=lambda m: m.frequency))
         self.residual_db = residual
         # the full inverse unless it raises the stream's robust spread (noise, between the
@@ -741,6 +817,23 @@ class BlindEqualiser:
             full = outs[0] if s.target_damping == 0.0 else signal.lfilter(num, [1.0], y0)
             if _contrast(np.convolve(full, taps, mode='same')) > _contrast(outs[-1]):
                 self.wiener, den, z_t = taps, np.ones(1), s.target_damping
+        if s.rolloff and modes and z_t == 0.0 and self.delay:
+            # the poles undone in full: the modes' roll-off towards the Nyquist frequency
+            # is restored too, by the zero-phase stage (with the Wiener gain, if any)
+            f = np.arange(self.delay + 1) * self.fs / (2 * self.delay)
+            gain = rolloff_gain(modes, self.fs, f)
+            if self.wiener.size > 1:
+                gain = gain * np.abs(np.fft.rfft(np.fft.ifftshift(self.wiener[:-1])))
+            taps = zero_phase_fir(gain, self.delay)
+            full = outs[0] if outs else signal.lfilter(num, den, y0)
+            if self.wiener.size > 1:
+                full = np.convolve(full, self.wiener, mode='same')
+            # not where it raises the noise between the impacts: a clean stream's spread
+            # moved by under 3%, one with white noise of a tenth of the impact rose by
+            # 28-31% (and behind a 5 kHz mode the correction gave the noise's ring a
+            # cycle more: widths 15-17% wide where they were within 2%)
+            if mad(np.convolve(full, taps, mode='same')) <= ROLLOFF_MAX_RISE * mad(full):
+                self.wiener = taps
         self.target = z_t if modes else 0.0
         self.taps, self.den = num, den
         self._zi = np.zeros(0)  # rebuilt from the last samples by _apply
@@ -765,11 +858,59 @@ class BlindEqualiser:
                         for m, _ in found)]
         if not weak:
             return found
+        found += self._both_halves(weak, y)
+        return sorted(found, key=lambda mp: mp[0].frequency)
+
+    def _hidden(self, found: list[tuple[ChainMode, complex]], modes: list[ChainMode],
+                y: npt.NDArray[np.float64]) -> list[tuple[ChainMode, complex]]:
+        """
+        Give the refit's pairs that are modes the first fit hid behind the ones undone.
+
+        A mode above a stronger, lower one (a 9 kHz mode behind a 3 kHz one at 25.6 kHz:
+        fitted exactly, its peak 0.7 dB over the spectrum's median) stands out once that
+        one is undone; it is taken where both halves of ``y`` give it again, as a weak
+        pair is. Not one beside or below the modes undone: the bearing's own ring motion,
+        as steady as a mode in both halves, rises there once a low mode's inverse lifts
+        it (1.6 kHz behind a 2 kHz mode, a 4.5 mm spall read 67% short); nor a broad one
+        (at least :data:`BROAD_DAMPING`): the phenomenological source's impact pulse, the
+        same every passage, gave steady pairs of 0.13-0.17 at 7.3-8.3 kHz (widths 7-14%
+        short); and only behind modes that stood over the thresholds: the inverse of a
+        weak pair that is not in the chain leaves a dip that the refit models with new
+        pairs (12.8 and 17.6 kHz behind an 8.3 kHz pair of 5.4 dB, 10% short).
+        """
+        s = self.settings
+        if not all(m.peak_db >= (s.min_peak_db if m.damping < BROAD_DAMPING
+                                 else BROAD_PEAK_DB) for m in modes):
+            return []
+        top = max(m.frequency for m in modes) * (1.0 + s.min_spacing)
+        return self._both_halves(
+            [mp for mp in found if mp[0].damping < BROAD_DAMPING and top < mp[0].frequency], y)
+
+    def _seen_alone(self, j: int, poles: list[complex], y: npt.NDArray[np.float64]) -> bool:
+        """Whether a fit to ``y`` with every pole pair but the ``j``-th undone finds it."""
+        s = self.settings
+        rest = inverse_fir([p for i, p in enumerate(poles) if i != j])
+        a = decay_ar(signal.lfilter(rest, [1.0], y), self.fs, s)
+        if a is None:
+            return True
+        mine = complex(np.log(poles[j])) * self.fs
+        f_j = abs(mine) / (2.0 * math.pi)
+        return any(abs(m.frequency / f_j - 1.0) <= s.min_spacing
+                   for m, _ in resonances(a, self.fs, s))
+
+    def _both_halves(self, pairs: list[tuple[ChainMode, complex]], y: npt.NDArray[np.float64]
+                     ) -> list[tuple[ChainMode, complex]]:
+        """
+        Give the pairs that the decays of each half of ``y``, fitted apart, give again.
+
+        Within :data:`WEAK_AGREEMENT`, at any peak height of at least :data:`WEAK_PEAK_DB`
+        (a half may see a pair over the thresholds the whole fit missed).
+        """
+        s = self.settings
         half = y.size // 2
         fits = [decay_ar(part, self.fs, s) for part in (y[:half], y[half:])]
         if any(f is None for f in fits):
-            return found
-        # a half may see the pair over the threshold the whole fit missed
+            return []
         halves = [[m for m, _ in resonances(f, self.fs, s)
                    + resonances(f, self.fs, s, WEAK_PEAK_DB)] for f in fits]
         df, dz = WEAK_AGREEMENT
@@ -778,10 +919,7 @@ class BlindEqualiser:
             return [o for o in others if abs(o.frequency / m.frequency - 1.0) <= df
                     and abs(o.damping / m.damping - 1.0) <= dz]
 
-        for mode, pole in weak:
-            if all(near(mode, h) for h in halves):
-                found.append((mode, pole))
-        return sorted(found, key=lambda mp: mp[0].frequency)
+        return [(mode, pole) for mode, pole in pairs if all(near(mode, h) for h in halves)]
 
     def _targets(self, modes: list[ChainMode], z_t: float) -> npt.NDArray[np.float64]:
         """Denominator placing each mode's poles at damping ``z_t`` (0: none)."""

@@ -172,6 +172,34 @@ class ModeFilter:
         return y
 
 
+def through_modes(x: npt.ArrayLike, fs: float, modes: tuple[Mode, ...] | list[Mode],
+                  oversample: int = 4) -> npt.NDArray[np.float64]:
+    """
+    Pass a sampled, band-limited signal through analogue modes.
+
+    The modes act at ``oversample`` times the rate (polyphase interpolation and
+    decimation, zero phase, flat to 0.42 of the rate), as the simulator applies them at
+    its cell rate: sampled at the signal's own rate, a digital stage matches the mode
+    at zero frequency and at the mode only, and near the Nyquist frequency it may be
+    several dB off (above a low, broad mode). Modes up to ``oversample / 2`` times the
+    rate are applied (a mode above the Nyquist frequency still shapes the band below).
+
+    :param x: acceleration [m/s^2], sampled at ``fs``.
+    :param fs: its rate [Hz].
+    :param modes: the modes, in order.
+    :param oversample: factor of the rate the modes act at [1].
+    :returns: the acceleration through the modes [m/s^2], as many samples as ``x``.
+    """
+    x = np.asarray(x, dtype=np.float64)
+    fine = [m for m in modes if m.frequency < 0.5 * oversample * fs]
+    if not fine:
+        return x.copy()
+    y = signal.resample_poly(x, oversample, 1)
+    for mode in fine:
+        y = ModeFilter(oversample * fs, mode).process(y)
+    return signal.resample_poly(y, 1, oversample)[:x.size]
+
+
 class Tones:
     """
     Shaft and gear-mesh harmonics, phase-continuous when the speed changes.
