@@ -47,7 +47,14 @@ exactly, its poles the chain's. The equaliser
    zero-phase FIR (:func:`wiener_fir`): each frequency weighed by its share of signal,
    the impacts' timing untouched. Known chains undone by the exact Wiener inverse
    (``eval_accuracy.py --oracle``) showed what this gains over moving the poles to a
-   gentler damping, which ``wiener=False`` still does.
+   gentler damping, which ``wiener=False`` still does;
+5. where the poles are undone in full, restores in the same zero-phase stage the
+   modes' roll-off towards the Nyquist frequency, which the inverse of their poles
+   leaves (:func:`rolloff_gain`), unless that raises the noise between the impacts.
+
+A refit after a mode is undone may show a mode the first fit hid behind it; it is taken
+where both halves of the stream agree on it, and the modes taken before it are then
+each checked alone (``BlindEqualiser._hidden``, ``_seen_alone``).
 
 This is the "fitted modal inverse" of the chain: a full AR pre-whitening would also
 whiten the de-stress pulse and destroy the A event; minimum-entropy deconvolution
@@ -619,7 +626,8 @@ class BlindEqualiser:
         self.den = np.ones(1)
         #: damping ratio the modes' poles were moved to (0: cancelled) [1]
         self.target = 0.0
-        #: the Wiener stage: a symmetric FIR of ``2 delay + 1`` taps (``[1.0]``: none)
+        #: the zero-phase stage (Wiener gain, roll-off restored, or both): a symmetric
+        #: FIR of ``2 delay + 1`` taps (``[1.0]``: none)
         self.wiener = np.ones(1)
         #: samples the output lags the input by (the Wiener stage's half length) [1]
         self.delay = int(round(0.5 * s.wiener_seconds * self.fs)) if s.enabled else 0
