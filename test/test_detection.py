@@ -130,6 +130,27 @@ def test_analytic_fig12_signal_timing():
     assert_allclose(np.median([p.tti_ad for p in found]), t_d - t_a, rtol=0.005)
 
 
+def test_an_impact_just_before_a_is_d_and_its_overshoot_is_not_a():
+    # a first impact under the impact threshold (here 0.8 of the recent depths, which a
+    # bounce twice as deep 300 us later sets), then an overshoot higher than the
+    # de-stress 100 us after it: the bounce is the candidate and the overshoot the
+    # highest maximum of its A window, a pair 200 us apart (the median read 200 us: the
+    # large spalls behind resonant chains, 70-87% short). An impact within 0.25 ms before
+    # that A, sharp, with a clear de-stress before it, is D instead
+    from spall_estimator.detection.detector import DetectorSettings
+    period = 1.0 / B.ball_pass_frequency_outer(20.0)
+    t_a, t_d = 5.0123e-3, 5.6071e-3
+    y = synthetic(t_a, t_d, period, 0.5, bounce=(300e-6, 2.0))
+    y = y + synthetic(t_d + 100e-6, t_d, period, 0.5, amp_a=9.0, amp_d=0.0)
+    det = EventDetector(FS, lambda hz: (0.0, 3e-3), B.ball_pass_frequency_outer,
+                        settings=DetectorSettings(impact_fraction=0.8))
+    found = []
+    for k in range(0, len(y), 1024):
+        found += det.process(y[k:k + 1024], k / FS, 20.0)[0]
+    assert len(found) >= 25
+    assert_allclose(np.median([p.tti_ad for p in found]), t_d - t_a, rtol=0.005)
+
+
 @pytest.mark.parametrize('share', [None, 10.0])
 def test_the_first_impact_is_d_when_noise_hides_it_behind_a_deeper_bounce(share, monkeypatch):
     """A bounce twice as deep 250 us after the impact: D stays the first impact in noise."""

@@ -31,7 +31,9 @@ extreme); see Fig. 12 of the paper. The detector
 4. looks for A only inside the physically possible window before D, from the
    widest time-to-impact the spall floor allows (Eq. 45-46) to the narrowest
    spall that disconnects (Eq. 14), as the largest maximum of a lightly
-   smoothed copy;
+   smoothed copy; a sharp spike within ``kernels.BEFORE_A_SECONDS`` before that A, with a
+   clear de-stress before it, is the first impact (A was its overshoot, D a bounce) and
+   becomes D;
 5. times both to a fraction of a sample by band-limited (windowed-sinc)
    interpolation, and rejects a passage without clear events; a spike that is
    not sharp (an impact lasts less than a sample) and follows A closely is the

@@ -158,6 +158,8 @@ def _median(values, n):
     return (s[n // 2 - 1] + s[n // 2]) / 2.0
 
 
+#: how far before A :func:`scan_passages` looks for an impact that makes A its overshoot [s]
+BEFORE_A_SECONDS = 0.25e-3
 #: outcome codes of :func:`scan_passages`: a passage, or why a candidate was rejected
 PASSAGE, NO_ROOM, NO_DESTRESS, NOT_SHARP, NO_IMPACT, MERGED, EDGE, A_AFTER_D = range(8)
 
@@ -228,6 +230,20 @@ def scan_passages(y, z, cand, noise, noise_z, last_d, sep, depths, n_depths, dep
                 pd2, vd2, ratio2, pa2, va2, where2, top2 = _timed(
                     y, z, first, off_lo, off_hi, sharp, smooth, weights, oversample, margin)
                 if ratio2 > impact_sharpness and where2 == 0 and pa2 < pd2:
+                    pd, vd, ratio, pa, va, where, top = pd2, vd2, ratio2, pa2, va2, where2, top2
+        # an impact just before A: A is then the overshoot that impact left, D a bounce
+        # behind it (its first impact under the recent depths' threshold): the impact
+        # before A is D where it is sharp and a clear de-stress comes before it
+        hi = int(pa)
+        lo = hi - int(BEFORE_A_SECONDS * fs)
+        if hi - lo >= 3 and lo >= 2:
+            need = max(share * -z[int(np.round(pd))], sigmas[hi - lo] * noise_z[c])
+            first = first_spike(y, z, lo, hi, need)
+            if first >= 0 and first - off_lo >= room:
+                pd2, vd2, ratio2, pa2, va2, where2, top2 = _timed(
+                    y, z, first, off_lo, off_hi, sharp, smooth, weights, oversample, margin)
+                if ratio2 > impact_sharpness and where2 == 0 and pa2 < pd2 and \
+                        top2 >= clear_sigma * nz:
                     pd, vd, ratio, pa, va, where, top = pd2, vd2, ratio2, pa2, va2, where2, top2
         t_d = t_origin + (y0 + pd) / fs
         t_a = t_origin + (y0 + pa) / fs
