@@ -139,6 +139,23 @@ def first_spike(y, z, lo, hi, need):
 
 
 @numba.njit(cache=True)
+def _earlier_impact(y, z, lo, hi, need, off_lo, off_hi, room, sharp, smooth, weights,
+                    oversample, margin, impact_sharpness, least_top):
+    """
+    Time the first spike among ``lo .. hi - 1`` at least ``need`` deep as an impact.
+
+    :returns: whether it times as a passage (sharp, A inside its window and before D, the
+        smoothed height at A at least ``least_top``), and the timing (as :func:`_timed`).
+    """
+    first = first_spike(y, z, lo, hi, need)
+    if first >= 0 and first - off_lo >= room:
+        t = _timed(y, z, first, off_lo, off_hi, sharp, smooth, weights, oversample, margin)
+        pd, vd, ratio, pa, va, where, top = t
+        return ratio > impact_sharpness and where == 0 and pa < pd and top >= least_top, t
+    return False, (0.0, 0.0, 0.0, 0.0, 0.0, 0, 0.0)
+
+
+@numba.njit(cache=True)
 def _timed(y, z, i, off_lo, off_hi, sharp, smooth, weights, oversample, margin):
     """Time D and A for a candidate at record index ``i``; the sharpness with them."""
     pd, vd, narrow, pa, va, where, top = impact_and_destress(
@@ -225,12 +242,11 @@ def scan_passages(y, z, cand, noise, noise_z, last_d, sep, depths, n_depths, dep
         hi = i - 1
         if hi - lo >= 3 and lo >= 2:
             need = max(share * -z[i], sigmas[hi - lo] * noise_z[c])
-            first = first_spike(y, z, lo, hi, need)
-            if first >= 0 and first - off_lo >= room:
-                pd2, vd2, ratio2, pa2, va2, where2, top2 = _timed(
-                    y, z, first, off_lo, off_hi, sharp, smooth, weights, oversample, margin)
-                if ratio2 > impact_sharpness and where2 == 0 and pa2 < pd2:
-                    pd, vd, ratio, pa, va, where, top = pd2, vd2, ratio2, pa2, va2, where2, top2
+            found, t = _earlier_impact(y, z, lo, hi, need, off_lo, off_hi, room, sharp,
+                                       smooth, weights, oversample, margin,
+                                       impact_sharpness, -np.inf)
+            if found:
+                pd, vd, ratio, pa, va, where, top = t
         # an impact just before A: A is then the overshoot that impact left, D a bounce
         # behind it (its first impact under the recent depths' threshold): the impact
         # before A is D where it is sharp and a clear de-stress comes before it
@@ -238,13 +254,11 @@ def scan_passages(y, z, cand, noise, noise_z, last_d, sep, depths, n_depths, dep
         lo = hi - int(BEFORE_A_SECONDS * fs)
         if hi - lo >= 3 and lo >= 2:
             need = max(share * -z[int(np.round(pd))], sigmas[hi - lo] * noise_z[c])
-            first = first_spike(y, z, lo, hi, need)
-            if first >= 0 and first - off_lo >= room:
-                pd2, vd2, ratio2, pa2, va2, where2, top2 = _timed(
-                    y, z, first, off_lo, off_hi, sharp, smooth, weights, oversample, margin)
-                if ratio2 > impact_sharpness and where2 == 0 and pa2 < pd2 and \
-                        top2 >= clear_sigma * nz:
-                    pd, vd, ratio, pa, va, where, top = pd2, vd2, ratio2, pa2, va2, where2, top2
+            found, t = _earlier_impact(y, z, lo, hi, need, off_lo, off_hi, room, sharp,
+                                       smooth, weights, oversample, margin,
+                                       impact_sharpness, clear_sigma * nz)
+            if found:
+                pd, vd, ratio, pa, va, where, top = t
         t_d = t_origin + (y0 + pd) / fs
         t_a = t_origin + (y0 + pa) / fs
         clear = top >= clear_sigma * nz
