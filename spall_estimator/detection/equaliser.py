@@ -833,7 +833,7 @@ class BlindEqualiser:
             if self.wiener.size > 1:
                 gain = gain * np.abs(np.fft.rfft(np.fft.ifftshift(self.wiener[:-1])))
             taps = zero_phase_fir(gain, self.delay)
-            full = outs[0] if outs else signal.lfilter(num, den, y0)
+            full = outs[0]
             if self.wiener.size > 1:
                 full = np.convolve(full, self.wiener, mode='same')
             # not where it raises the noise between the impacts: a clean stream's spread
