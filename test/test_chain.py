@@ -90,9 +90,7 @@ def test_mode_filter_has_the_analogue_modes_poles_and_response(fs, mode):
     assert_allclose(filter_mode(mode, fs), (mode.frequency, mode.damping), rtol=1e-9)
     stage = ModeFilter(fs, mode)
     f = np.linspace(10.0, 0.45 * fs, 4000)
-    s = 2j * np.pi * f
-    w = 2 * np.pi * mode.frequency
-    analogue = 1.0 - mode.gain * s ** 2 / (s ** 2 + 2 * mode.damping * w * s + w * w)
+    analogue = analogue_stage(mode, f)
     h = signal.freqz(stage.b, stage.a, worN=f, fs=fs)[1]
     assert_allclose(h[0], 1.0, atol=1e-4)
     k = np.argmin(np.abs(f - mode.frequency))
