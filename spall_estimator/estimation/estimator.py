@@ -503,8 +503,9 @@ class SpallEstimator:
         self._ens: tuple[tuple, EnsembleTiming | None, float, float] = \
             ((), None, math.nan, math.nan)
         self._ens_depth: tuple[int, float] = (-1, math.nan)   # (tracker total, depth)
-        # (window state, then what _window_stats gives)
+        # (window state, then what _window_stats gives; the median impact peak alone)
         self._stats: tuple = ((),)
+        self._peak: tuple[tuple, float] = ((), math.nan)
         # (ensemble timing, timing model, its width, flags and bootstrap interval)
         self._ens_width: tuple = (None, None, math.nan, (), math.nan, math.nan)
         self._changes = 0                       # load or method changes (revision)
@@ -711,7 +712,7 @@ class SpallEstimator:
 
         :returns: median width, its 95% interval, median A-to-D time, counts and flags.
         """
-        widths, med, lo, hi, tti, sharpness, tail, ring, _ = self._window_stats()
+        widths, med, lo, hi, tti, sharpness, tail, ring = self._window_stats()
         flags = set(self._flags)
         eq = self._equaliser
         if (eq.fits and not eq.undone) or sharpness < CHAIN_SHARPNESS or ring > RING_SHARE:
@@ -915,10 +916,10 @@ class SpallEstimator:
 
         :returns: ``(widths [m], median width [m], its interval (low, high) [m], median
             A-to-D time [s], median sharpness [1], 90th percentile A-to-D time [s], the
-            newest passages' :func:`flight_ring` [1], median impact peak [m/s^2])``; the
-            node asks every frame, the window changes with each passage.
+            newest passages' :func:`flight_ring` [1])``; the node asks every frame, the
+            window changes with each passage.
         """
-        key = (self._n_found, self._changes, len(self._window))
+        key = self._window_key()
         if self._stats[0] != key:
             win = self._window
             widths = [p.width for p in win]
@@ -928,8 +929,6 @@ class SpallEstimator:
             tail = float(np.percentile(ttis, 90)) if widths else math.nan
             sharp = [p.sharpness for p in win if math.isfinite(p.sharpness)]
             sharpness = float(np.median(sharp)) if sharp else math.nan
-            peaks = [-p.peak_d for p in win if math.isfinite(p.peak_d)]
-            peak = median_interval(peaks)[0] if peaks else math.nan
             # the shapes of the window's newest passages (the window may have dropped
             # older ones by time)
             k = min(len(win), len(self._shapes))
@@ -937,8 +936,22 @@ class SpallEstimator:
             after_a = max(RING_AFTER_A, RING_DAQ_SAMPLES[0] / self.sample_rate)
             before_d = max(RING_BEFORE_D, RING_DAQ_SAMPLES[1] / self.sample_rate)
             ring = flight_ring(shapes, self._detector.fs, tti, after_a, before_d)
-            self._stats = (key, widths, med, lo, hi, tti, sharpness, tail, ring, peak)
+            self._stats = (key, widths, med, lo, hi, tti, sharpness, tail, ring)
         return self._stats[1:]
 
+    def _window_key(self) -> tuple[int, int, int]:
+        """Give what changes whenever the window does: passages, load or method, length."""
+        return (self._n_found, self._changes, len(self._window))
+
     def _impact_peak(self) -> float:
-        return self._window_stats()[-1]
+        """
+        Give the window's median impact peak [m/s^2], once per state of the window.
+
+        Apart from the other statistics: the cross-check asks for it after every frame
+        (offline, every block changes the window), the rest only when an estimate is made.
+        """
+        key = self._window_key()
+        if self._peak[0] != key:
+            peaks = [-p.peak_d for p in self._window if math.isfinite(p.peak_d)]
+            self._peak = (key, median_interval(peaks)[0] if peaks else math.nan)
+        return self._peak[1]
