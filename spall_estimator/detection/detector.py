@@ -599,7 +599,7 @@ class EventDetector:
         corner = math.inf if self.corner_tti is None else float(self.corner_tti(self._shaft_hz))
         depths = np.zeros(32)
         depths[:len(self._depths)] = self._depths
-        (m, codes, which_c, pds, vds, ratios, pas, vas, last_d, n_depths,
+        (_, codes, which_c, pds, vds, ratios, pas, vas, last_d, n_depths,
          self._depth_median) = kernels.scan_passages(
             self._y, self._z, picked.astype(np.int64), noise, noise_z, self._last_d - y0,
             sep, depths, len(self._depths), self._depth_median, sets.impact_fraction, off_lo,
@@ -611,17 +611,20 @@ class EventDetector:
         self._depths = depths[:n_depths].tolist()
         shaft_hz = self._shaft_hz
         reach = int(t_max * fs) + 2
-        for k in range(m):
-            c = int(codes[k])
-            t_d = self._t_origin + (y0 + float(pds[k])) / fs
+        t_origin = self._t_origin
+        zrec = self._z
+        noise_at = noise.tolist()
+        # (Python numbers: a stream makes thousands of passages, numpy scalars cost more)
+        for c, pd, pa, vd, va, ratio, at in zip(codes.tolist(), pds.tolist(), pas.tolist(),
+                                                 vds.tolist(), vas.tolist(), ratios.tolist(),
+                                                 which_c.tolist()):
+            t_d = t_origin + (y0 + pd) / fs
             if c == kernels.PASSAGE:
-                i = int(round(float(pds[k])))
-                self._shapes.append(self._z[i - reach:i + 1].copy() if i >= reach
+                i = int(round(pd))
+                self._shapes.append(zrec[i - reach:i + 1].copy() if i >= reach
                                     else np.zeros(0))
-                found.append(Passage(t_a=self._t_origin + (y0 + float(pas[k])) / fs, t_d=t_d,
-                                     peak_a=float(vas[k]), peak_d=float(vds[k]),
-                                     noise=float(noise[which_c[k]]),
-                                     shaft_hz=shaft_hz, sharpness=float(ratios[k])))
+                found.append(Passage(t_origin + (y0 + pa) / fs, t_d, va, vd, noise_at[at],
+                                     shaft_hz, ratio))
             else:
                 rejected.append(Rejection(t_d, _REASONS[c]))
         self._done = end
