@@ -615,9 +615,8 @@ class EventDetector:
         zrec = self._z
         noise_at = noise.tolist()
         # (Python numbers: a stream makes thousands of passages, numpy scalars cost more)
-        for c, pd, pa, vd, va, ratio, at in zip(codes.tolist(), pds.tolist(), pas.tolist(),
-                                                 vds.tolist(), vas.tolist(), ratios.tolist(),
-                                                 which_c.tolist()):
+        columns = (codes, pds, pas, vds, vas, ratios, which_c)
+        for c, pd, pa, vd, va, ratio, at in zip(*(col.tolist() for col in columns)):
             t_d = t_origin + (y0 + pd) / fs
             if c == kernels.PASSAGE:
                 i = int(round(pd))
