@@ -151,6 +151,28 @@ def test_an_impact_just_before_a_is_d_and_its_overshoot_is_not_a():
     assert_allclose(np.median([p.tti_ad for p in found]), t_d - t_a, rtol=0.005)
 
 
+def test_a_blunt_impact_just_before_a_is_d_where_the_flight_is_long():
+    # as above, with an impact 80 us long (a broad mode the equaliser cannot see, damping
+    # 0.2, blunts it to a sharpness of 0.6, under the 0.7 of a sharp spike): 600 us after
+    # A, far past the 100 us within which a blunt spike is a re-loading corner, it is D
+    # all the same (required sharp, it was passed over: the median read 206 us; the large
+    # spalls behind 8-12 kHz modes of damping 0.2 at 25.6 kHz, 70-77% short)
+    from spall_estimator.detection.detector import DetectorSettings
+    period = 1.0 / B.ball_pass_frequency_outer(20.0)
+    t_a, t_d = 5.0123e-3, 5.6071e-3
+    y = synthetic(t_a, t_d, period, 0.5, impact_s=80e-6, bounce=(300e-6, 2.0))
+    y = y + synthetic(t_d + 110e-6, t_d, period, 0.5, amp_a=9.0, amp_d=0.0)
+    det = EventDetector(FS, lambda hz: (0.0, 3e-3), B.ball_pass_frequency_outer,
+                        settings=DetectorSettings(impact_fraction=0.8),
+                        corner_tti=lambda hz: 100e-6)
+    found = []
+    for k in range(0, len(y), 1024):
+        found += det.process(y[k:k + 1024], k / FS, 20.0)[0]
+    assert len(found) >= 25
+    assert np.median([p.sharpness for p in found]) < 0.7
+    assert_allclose(np.median([p.tti_ad for p in found]), t_d - t_a, rtol=0.005)
+
+
 @pytest.mark.parametrize('share', [None, 10.0])
 def test_the_first_impact_is_d_when_noise_hides_it_behind_a_deeper_bounce(share, monkeypatch):
     """A bounce twice as deep 250 us after the impact: D stays the first impact in noise."""

@@ -140,18 +140,22 @@ def first_spike(y, z, lo, hi, need):
 
 @numba.njit(cache=True)
 def _earlier_impact(y, z, lo, hi, need, off_lo, off_hi, room, sharp, smooth, weights,
-                    oversample, margin, impact_sharpness, least_top):
+                    oversample, margin, impact_sharpness, least_top, blunt_after):
     """
     Time the first spike among ``lo .. hi - 1`` at least ``need`` deep as an impact.
 
-    :returns: whether it times as a passage (sharp, A inside its window and before D, the
-        smoothed height at A at least ``least_top``), and the timing (as :func:`_timed`).
+    :param blunt_after: A-to-D time [samples] beyond which a spike need not be sharp
+        (``inf``: it must always be).
+    :returns: whether it times as a passage (sharp or later than ``blunt_after`` after A,
+        A inside its window and before D, the smoothed height at A at least
+        ``least_top``), and the timing (as :func:`_timed`).
     """
     first = first_spike(y, z, lo, hi, need)
     if first >= 0 and first - off_lo >= room:
         t = _timed(y, z, first, off_lo, off_hi, sharp, smooth, weights, oversample, margin)
         pd, vd, ratio, pa, va, where, top = t
-        return ratio > impact_sharpness and where == 0 and pa < pd and top >= least_top, t
+        keen = ratio > impact_sharpness or pd - pa > blunt_after
+        return keen and where == 0 and pa < pd and top >= least_top, t
     return False, (0.0, 0.0, 0.0, 0.0, 0.0, 0, 0.0)
 
 
@@ -244,7 +248,7 @@ def scan_passages(y, z, cand, noise, noise_z, last_d, sep, depths, n_depths, dep
             need = max(share * -z[i], sigmas[hi - lo] * noise_z[c])
             found, t = _earlier_impact(y, z, lo, hi, need, off_lo, off_hi, room, sharp,
                                        smooth, weights, oversample, margin,
-                                       impact_sharpness, -np.inf)
+                                       impact_sharpness, -np.inf, np.inf)
             if found:
                 pd, vd, ratio, pa, va, where, top = t
         # an impact just before A: A is then the overshoot that impact left, D a bounce
@@ -256,7 +260,7 @@ def scan_passages(y, z, cand, noise, noise_z, last_d, sep, depths, n_depths, dep
             need = max(share * -z[int(np.round(pd))], sigmas[hi - lo] * noise_z[c])
             found, t = _earlier_impact(y, z, lo, hi, need, off_lo, off_hi, room, sharp,
                                        smooth, weights, oversample, margin,
-                                       impact_sharpness, clear_sigma * nz)
+                                       impact_sharpness, clear_sigma * nz, corner * fs)
             if found:
                 pd, vd, ratio, pa, va, where, top = t
         t_d = t_origin + (y0 + pd) / fs
