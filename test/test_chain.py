@@ -191,13 +191,17 @@ def test_decay_fit_ends_each_decay_where_the_next_excitation_begins():
 
 def test_a_heavily_damped_housing_mode_is_identified():
     # damping 0.2 at 3 kHz: the decay lasts about 0.3 ms, yet it is a resonance of the
-    # chain, found and cancelled. Its AR peak (17.5 dB) stands under BROAD_PEAK_DB, which a
-    # flat sensor's broad pole pairs reach, so the peak alone does not take it; the decays
-    # of either half of the stream, fitted apart, give it again, so it is taken
+    # chain, found and cancelled. Its AR peak stands under BROAD_PEAK_DB, which a flat
+    # sensor's broad pole pairs reach, so the peak alone does not take it; the decays of
+    # either half of the stream, fitted apart, give it again, so it is taken. A noise
+    # floor 1e-5 of the peak, as any sensor has: without it the response is exactly two
+    # poles, the order-10 fit rank-deficient, and its spare coefficients (so the peak) the
+    # machine's rounding (17.5 dB on one machine, 23.2 dB with a 19.6 kHz pair on another)
     n = int(0.5 * FS)
     x = np.zeros(n)
     x[300::700] = -1.0
     y = ModeFilter(FS, Mode(3000.0, 0.2)).process(x)
+    y = y + np.random.default_rng(0).normal(0.0, 1e-5 * np.abs(y).max(), n)
     a = decay_ar(y, FS, ON)
     assert not any(abs(m.frequency / 3000.0 - 1.0) < 0.1 for m, _ in resonances(a, FS, ON))
     eq = BlindEqualiser(FS, EqualiserSettings(enabled=True, fit_seconds=0.25))

@@ -177,9 +177,25 @@ def test_estimator_fed_by_a_test_publisher(node, ros_env):
     assert diag['spall_estimator: Spall estimate'].level == expected
 
 
+def _call(node, client, request, tries=4, seconds=5.0):
+    """
+    Call a service, again where no response came.
+
+    A request sent as soon as the service is discovered can lose its response: the server
+    may not yet have matched the client's response reader (ros2/rmw_cyclonedds#74,
+    ros2/rclcpp#923; seen here once in a full test run, with Fast DDS).
+    """
+    assert client.wait_for_service(timeout_sec=20)
+    for _ in range(tries):
+        future = client.call_async(request)
+        if spin_until(node, future.done, seconds):
+            return future.result()
+        client.remove_pending_request(future)
+    raise AssertionError(f'no response from {client.srv_name} in {tries} calls')
+
+
 def set_params(node, target, **values):
     client = node.create_client(SetParameters, f'/{target}/set_parameters')
-    assert client.wait_for_service(timeout_sec=20)
     req = SetParameters.Request()
     for name, value in values.items():
         name = name.replace('__', '.')
@@ -188,9 +204,8 @@ def set_params(node, target, **values):
         else:
             pv = ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=value)
         req.parameters.append(Parameter(name=name, value=pv))
-    future = client.call_async(req)
-    assert spin_until(node, future.done, 20)
-    return future.result().results
+    # (setting the same values twice, where a response was lost, changes nothing)
+    return _call(node, client, req).results
 
 
 def test_runtime_parameters_accepted_or_refused(node, ros_env):
@@ -238,10 +253,8 @@ def test_a_bearing_file_with_a_missing_key_is_refused(ros_env, tmp_path):
 
 def get_params(node, target, *names):
     client = node.create_client(GetParameters, f'/{target}/get_parameters')
-    assert client.wait_for_service(timeout_sec=20)
-    future = client.call_async(GetParameters.Request(names=list(names)))
-    assert spin_until(node, future.done, 20)
-    return [v.double_value for v in future.result().values]
+    values = _call(node, client, GetParameters.Request(names=list(names))).values
+    return [v.double_value for v in values]
 
 
 def test_a_bearing_from_geometry_alone_gets_its_hertz_stiffnesses(node, ros_env):
@@ -365,15 +378,11 @@ def _dump(node, target, path):
     from rcl_interfaces.srv import ListParameters
     from rclpy.parameter import parameter_value_to_python
     client = node.create_client(ListParameters, f'/{target}/list_parameters')
-    assert client.wait_for_service(timeout_sec=20)
-    future = client.call_async(ListParameters.Request())
-    assert spin_until(node, future.done, 20)
-    names = sorted(future.result().result.names)
+    names = sorted(_call(node, client, ListParameters.Request()).result.names)
     getter = node.create_client(GetParameters, f'/{target}/get_parameters')
-    future = getter.call_async(GetParameters.Request(names=names))
-    assert spin_until(node, future.done, 20)
+    values = _call(node, getter, GetParameters.Request(names=names)).values
     tree = {}
-    for name, value in zip(names, future.result().values):
+    for name, value in zip(names, values):
         *parents, leaf = name.split('.')
         branch = tree
         for part in parents:
@@ -381,7 +390,7 @@ def _dump(node, target, path):
         branch[leaf] = parameter_value_to_python(value)
     path.write_text(yaml.dump({f'/{target}': {'ros__parameters': tree}},
                               default_flow_style=False))
-    return {n: parameter_value_to_python(v) for n, v in zip(names, future.result().values)}
+    return {n: parameter_value_to_python(v) for n, v in zip(names, values)}
 
 
 def test_a_dump_file_restarts_the_node_with_the_same_values(node, ros_env, tmp_path):
