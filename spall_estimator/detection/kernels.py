@@ -253,7 +253,9 @@ def scan_passages(y, z, cand, noise, noise_z, last_d, sep, depths, n_depths, dep
                 pd, vd, ratio, pa, va, where, top = t
         # an impact just before A: A is then the overshoot that impact left, D a bounce
         # behind it (its first impact under the recent depths' threshold): the impact
-        # before A is D where it is sharp and a clear de-stress comes before it
+        # before A is D where a clear de-stress comes before it and it is sharp, or
+        # later after that de-stress than a re-loading's corner (a broad mode the
+        # equaliser did not undo blunts it, as it blunts every impact)
         hi = int(pa)
         lo = hi - int(BEFORE_A_SECONDS * fs)
         if hi - lo >= 3 and lo >= 2:
