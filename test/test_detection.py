@@ -173,6 +173,28 @@ def test_a_blunt_impact_just_before_a_is_d_where_the_flight_is_long():
     assert_allclose(np.median([p.tti_ad for p in found]), t_d - t_a, rtol=0.005)
 
 
+def test_an_impact_just_before_a_is_d_where_a_tone_raises_the_noise_level():
+    # the overshoot case above with a 740 Hz gear tone of 1.5 m/s^2: the robust noise
+    # level is the tone's, 1.48 m/s^2, and the de-stress (6 m/s^2) four of its stds, as
+    # behind the gear mount at 25.6 kHz (7 m/s^2 over 1.8: 3 and 4.5 mm read 72-76%
+    # short). A de-stress of 2.5 noise stds, as a passage needs, lets the impact before A
+    # be D (six stds were required: the median read 200 us)
+    from spall_estimator.detection.detector import DetectorSettings
+    period = 1.0 / B.ball_pass_frequency_outer(20.0)
+    t_a, t_d = 5.0123e-3, 5.6071e-3
+    y = synthetic(t_a, t_d, period, 0.5, bounce=(300e-6, 2.0))
+    y = y + synthetic(t_d + 100e-6, t_d, period, 0.5, amp_a=9.0, amp_d=0.0)
+    y = y + 1.5 * np.sin(2.0 * np.pi * 740.0 * np.arange(y.size) / FS + 0.3)
+    det = EventDetector(FS, lambda hz: (0.0, 3e-3), B.ball_pass_frequency_outer,
+                        settings=DetectorSettings(impact_fraction=0.8))
+    found = []
+    for k in range(0, len(y), 1024):
+        found += det.process(y[k:k + 1024], k / FS, 20.0)[0]
+    assert_allclose(det.noise, 1.5, rtol=0.05)
+    assert len(found) >= 25
+    assert_allclose(np.median([p.tti_ad for p in found]), t_d - t_a, rtol=0.005)
+
+
 @pytest.mark.parametrize('share', [None, 10.0])
 def test_the_first_impact_is_d_when_noise_hides_it_behind_a_deeper_bounce(share, monkeypatch):
     """A bounce twice as deep 250 us after the impact: D stays the first impact in noise."""

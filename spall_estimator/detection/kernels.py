@@ -253,16 +253,18 @@ def scan_passages(y, z, cand, noise, noise_z, last_d, sep, depths, n_depths, dep
                 pd, vd, ratio, pa, va, where, top = t
         # an impact just before A: A is then the overshoot that impact left, D a bounce
         # behind it (its first impact under the recent depths' threshold): the impact
-        # before A is D where a clear de-stress comes before it and it is sharp, or
-        # later after that de-stress than a re-loading's corner (a broad mode the
-        # equaliser did not undo blunts it, as it blunts every impact)
+        # before A is D where a de-stress a passage would be taken with (destress_sigma
+        # noise stds: a gear tone or a ring can make the robust noise level a quarter of
+        # the de-stress) comes before it and it is sharp, or later after that de-stress
+        # than a re-loading's corner (a broad mode the equaliser did not undo blunts it,
+        # as it blunts every impact)
         hi = int(pa)
         lo = hi - int(BEFORE_A_SECONDS * fs)
         if hi - lo >= 3 and lo >= 2:
             need = max(share * -z[int(np.round(pd))], sigmas[hi - lo] * noise_z[c])
             found, t = _earlier_impact(y, z, lo, hi, need, off_lo, off_hi, room, sharp,
                                        smooth, weights, oversample, margin,
-                                       impact_sharpness, clear_sigma * nz, corner * fs)
+                                       impact_sharpness, destress_sigma * nz, corner * fs)
             if found:
                 pd, vd, ratio, pa, va, where, top = t
         t_d = t_origin + (y0 + pd) / fs
