@@ -489,21 +489,39 @@ def test_a_ring_left_in_noise_flags_the_width_it_moves():
 
 
 @pytest.mark.parametrize('seed', [7, 8])
-def test_passages_split_between_flight_and_ring_are_flagged(seed):
+def test_a_broad_mode_the_equaliser_leaves_does_not_split_the_passages(seed):
     # a 4.5 mm spall behind a 5 kHz mode of damping 0.2, noise of a tenth of its impact:
-    # the mode is not found, most passages take its ring 10-30 samples after A for D and
-    # the median reads 1 mm; the 90th percentile A-to-D time is several times the median.
-    # The flat sensor with the same noise: 4.5 mm, no flag. (Behind a mode of damping
-    # 0.05 three noise draws read 4.2-4.5 mm, unflagged; the bilinear filter of before,
-    # which narrowed that mode to 0.047, split the first of them.)
+    # the mode is not found, and most passages took its ring 10-30 samples after A for D
+    # (the median read 1 mm, flagged timing_scattered) until the first impact found just
+    # before such an A became D, blunt as the mode leaves it and with a de-stress of 2.5
+    # noise stds before it (2026-12-18). The flat sensor with the same noise: the same.
     x = BearingSimulator(B, 4.5e-3, 20.0, F).read(int(2.0 * FS))
     noise = np.random.default_rng(seed).normal(0.0, 2.3, x.size)
     e = feed(through_modes(x, FS, [Mode(5000.0, 0.2)]) + noise, FS)
-    assert e.width < 0.5 * 4.5e-3
-    assert FLAG_SCATTER in e.flags
+    assert FLAG_SCATTER not in e.flags
+    assert_allclose(e.width, 4.5e-3, rtol=0.01)
     e = feed(x + noise, FS)
     assert FLAG_SCATTER not in e.flags and FLAG_CHAIN not in e.flags
     assert_allclose(e.width, 4.5e-3, rtol=0.02)
+
+
+@pytest.mark.parametrize('seed', [7, 8])
+def test_passages_split_between_flight_and_ring_are_flagged(seed):
+    # a 3 mm spall (14.37 kg, 10 rps) behind the gear mount at 25.6 kHz (a 10 kHz mode of
+    # damping 0.05, which the equaliser does not find, shaft and mesh tones) with noise of
+    # 0.5 m/s^2: most passages take the mount's ring after the first impact for A and D,
+    # the median reads 0.9 mm, and the 90th percentile A-to-D time is several times the
+    # median: flagged. Clean, the same chain reads 3 mm, no flag.
+    fs = 25600.0
+    x = BearingSimulator(B, 3e-3, 10.0, F, sample_rate=fs).read(int(2.0 * fs))
+    x = through_modes(x, fs, [Mode(10000.0, 0.05)])
+    x = x + Tones((1.0, 0.5), 37, (2.0, 1.0, 0.5)).process(x.size, fs, 10.0)
+    e = feed(x, fs, hz=10.0)
+    assert FLAG_SCATTER not in e.flags
+    assert_allclose(e.width, 3e-3, rtol=0.01)
+    e = feed(x + np.random.default_rng(seed).normal(0.0, 0.5, x.size), fs, hz=10.0)
+    assert e.width < 0.5 * 3e-3
+    assert FLAG_SCATTER in e.flags
 
 
 @pytest.mark.parametrize('hz', [10.0, 40.0])

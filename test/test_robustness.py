@@ -98,7 +98,10 @@ def feed(ros_env, node):
     f = Feed(node)
     f.frames = f.sim.frames(1024)
     end = time.monotonic() + 30
-    while f.accel.get_subscription_count() == 0 and time.monotonic() < end:
+    # both topics matched before the first message (a joint state sent before its
+    # subscription matched is lost, and the frames then read speed_missing)
+    while (f.accel.get_subscription_count() == 0 or f.joints.get_subscription_count() == 0) \
+            and time.monotonic() < end:
         f.spin(0.1)
     f.proc = proc
     yield f
