@@ -208,7 +208,9 @@ def test_bad_speed_is_reported_and_recovered(feed, hz, joint, flag):
         feed.accel.publish(frame_message(frame.samples, *divmod(t_ns, 1_000_000_000),
                                          frame.sample_rate, feed.seq))
         feed.seq += 1
-        feed.spin()
+        # paced (half real time): the node keeps 10 joint states, and a burst that
+        # outruns it leaves frames without a joint state of their time (speed_missing)
+        feed.spin(0.01)
     settle(feed)
     status = feed.diag['spall_estimator: Spall estimate']
     assert flag in feed.values('spall_estimator: Spall estimate')['Flags']

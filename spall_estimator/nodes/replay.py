@@ -27,6 +27,7 @@ from __future__ import annotations
 import time
 from typing import Any
 
+from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosbags.rosbag2 import Reader
@@ -49,6 +50,8 @@ PARAMS = (
               read_only=True),
 )
 DEFAULTS = {'bag': '', 'rate': 1.0, 'loop': False, 'clock': False, 'wait_for_subscribers': 0}
+#: longest wait at the end of the bag for the subscribers to acknowledge what was sent [s]
+ACK_WAIT_S = 2.0
 
 
 class BagReplay(Node):
@@ -117,11 +120,11 @@ class BagReplay(Node):
                         self._restart()
                         continue
                     self.get_logger().info(f'replayed {self.published} messages')
-                    self.finished = True
+                    self._finish()
                     return
                 except (ReaderError, ValueError) as err:
                     self.get_logger().error(f'the bag is damaged, replay stops: {err}')
-                    self.finished = True
+                    self._finish()
                     return
             conn, stamp, data = self._pending
             if self._t0_bag is None:
@@ -140,6 +143,18 @@ class BagReplay(Node):
                 self._clock_pub.publish(clock)
             self._pubs[conn.id].publish(bytes(data))
             self.published += 1
+
+    def _finish(self) -> None:
+        """
+        End the replay once the reliable subscribers have what was sent (ACK_WAIT_S at most).
+
+        A node that exits at once can take with it the retransmissions of its last messages
+        (once, on a loaded machine, a replay test got 17 of its 25 frames; which were
+        missing was not recorded).
+        """
+        for pub in self._pubs.values():
+            pub.wait_for_all_acked(Duration(seconds=ACK_WAIT_S))
+        self.finished = True
 
     def destroy_node(self) -> None:
         """Close the bag, then the node."""
