@@ -130,25 +130,37 @@ def test_analytic_fig12_signal_timing():
     assert_allclose(np.median([p.tti_ad for p in found]), t_d - t_a, rtol=0.005)
 
 
-def test_an_impact_just_before_a_is_d_and_its_overshoot_is_not_a():
-    # a first impact under the impact threshold (here 0.8 of the recent depths, which a
-    # bounce twice as deep 300 us later sets), then an overshoot higher than the
-    # de-stress 100 us after it: the bounce is the candidate and the overshoot the
-    # highest maximum of its A window, a pair 200 us apart (the median read 200 us: the
-    # large spalls behind resonant chains, 70-87% short). An impact within 0.25 ms before
-    # that A, sharp, with a clear de-stress before it, is D instead
+def overshoot_case(impact_s=30e-6, overshoot_after=100e-6, tone=0.0, corner_tti=None):
+    """
+    Detect a first impact that an overshoot and a deeper bounce follow.
+
+    The impact (``impact_s`` long) under the impact threshold (0.8 of the recent depths,
+    which a bounce twice as deep 300 us later sets), then an overshoot 1.5 times the
+    de-stress ``overshoot_after`` after it, and a 740 Hz tone of amplitude ``tone``
+    [m/s^2]. :returns: the detector, the passages found and the true A-to-D time [s].
+    """
     from spall_estimator.detection.detector import DetectorSettings
     period = 1.0 / B.ball_pass_frequency_outer(20.0)
     t_a, t_d = 5.0123e-3, 5.6071e-3
-    y = synthetic(t_a, t_d, period, 0.5, bounce=(300e-6, 2.0))
-    y = y + synthetic(t_d + 100e-6, t_d, period, 0.5, amp_a=9.0, amp_d=0.0)
+    y = synthetic(t_a, t_d, period, 0.5, impact_s=impact_s, bounce=(300e-6, 2.0))
+    y = y + synthetic(t_d + overshoot_after, t_d, period, 0.5, amp_a=9.0, amp_d=0.0)
+    y = y + tone * np.sin(2.0 * np.pi * 740.0 * np.arange(y.size) / FS + 0.3)
     det = EventDetector(FS, lambda hz: (0.0, 3e-3), B.ball_pass_frequency_outer,
-                        settings=DetectorSettings(impact_fraction=0.8))
+                        settings=DetectorSettings(impact_fraction=0.8), corner_tti=corner_tti)
     found = []
     for k in range(0, len(y), 1024):
         found += det.process(y[k:k + 1024], k / FS, 20.0)[0]
+    return det, found, t_d - t_a
+
+
+def test_an_impact_just_before_a_is_d_and_its_overshoot_is_not_a():
+    # the bounce is the candidate and the overshoot the highest maximum of its A window, a
+    # pair 200 us apart (the median read 200 us: the large spalls behind resonant chains,
+    # 70-87% short). An impact within 0.25 ms before that A, sharp, with a clear de-stress
+    # before it, is D instead
+    _, found, tti = overshoot_case()
     assert len(found) >= 25
-    assert_allclose(np.median([p.tti_ad for p in found]), t_d - t_a, rtol=0.005)
+    assert_allclose(np.median([p.tti_ad for p in found]), tti, rtol=0.005)
 
 
 def test_a_blunt_impact_just_before_a_is_d_where_the_flight_is_long():
@@ -157,42 +169,23 @@ def test_a_blunt_impact_just_before_a_is_d_where_the_flight_is_long():
     # A, far past the 100 us within which a blunt spike is a re-loading corner, it is D
     # all the same (required sharp, it was passed over: the median read 206 us; the large
     # spalls behind 8-12 kHz modes of damping 0.2 at 25.6 kHz, 70-77% short)
-    from spall_estimator.detection.detector import DetectorSettings
-    period = 1.0 / B.ball_pass_frequency_outer(20.0)
-    t_a, t_d = 5.0123e-3, 5.6071e-3
-    y = synthetic(t_a, t_d, period, 0.5, impact_s=80e-6, bounce=(300e-6, 2.0))
-    y = y + synthetic(t_d + 110e-6, t_d, period, 0.5, amp_a=9.0, amp_d=0.0)
-    det = EventDetector(FS, lambda hz: (0.0, 3e-3), B.ball_pass_frequency_outer,
-                        settings=DetectorSettings(impact_fraction=0.8),
-                        corner_tti=lambda hz: 100e-6)
-    found = []
-    for k in range(0, len(y), 1024):
-        found += det.process(y[k:k + 1024], k / FS, 20.0)[0]
+    _, found, tti = overshoot_case(impact_s=80e-6, overshoot_after=110e-6,
+                                   corner_tti=lambda hz: 100e-6)
     assert len(found) >= 25
     assert np.median([p.sharpness for p in found]) < 0.7
-    assert_allclose(np.median([p.tti_ad for p in found]), t_d - t_a, rtol=0.005)
+    assert_allclose(np.median([p.tti_ad for p in found]), tti, rtol=0.005)
 
 
 def test_an_impact_just_before_a_is_d_where_a_tone_raises_the_noise_level():
-    # the overshoot case above with a 740 Hz gear tone of 1.5 m/s^2: the robust noise
-    # level is the tone's, 1.48 m/s^2, and the de-stress (6 m/s^2) four of its stds, as
-    # behind the gear mount at 25.6 kHz (7 m/s^2 over 1.8: 3 and 4.5 mm read 72-76%
-    # short). A de-stress of 2.5 noise stds, as a passage needs, lets the impact before A
-    # be D (six stds were required: the median read 200 us)
-    from spall_estimator.detection.detector import DetectorSettings
-    period = 1.0 / B.ball_pass_frequency_outer(20.0)
-    t_a, t_d = 5.0123e-3, 5.6071e-3
-    y = synthetic(t_a, t_d, period, 0.5, bounce=(300e-6, 2.0))
-    y = y + synthetic(t_d + 100e-6, t_d, period, 0.5, amp_a=9.0, amp_d=0.0)
-    y = y + 1.5 * np.sin(2.0 * np.pi * 740.0 * np.arange(y.size) / FS + 0.3)
-    det = EventDetector(FS, lambda hz: (0.0, 3e-3), B.ball_pass_frequency_outer,
-                        settings=DetectorSettings(impact_fraction=0.8))
-    found = []
-    for k in range(0, len(y), 1024):
-        found += det.process(y[k:k + 1024], k / FS, 20.0)[0]
+    # the overshoot case with a 740 Hz gear tone of 1.5 m/s^2: the robust noise level is
+    # the tone's, 1.48 m/s^2, and the de-stress (6 m/s^2) four of its stds, as behind the
+    # gear mount at 25.6 kHz (7 m/s^2 over 1.8: 3 and 4.5 mm read 72-76% short). A
+    # de-stress of 2.5 noise stds, as a passage needs, lets the impact before A be D (six
+    # stds were required: the median read 200 us)
+    det, found, tti = overshoot_case(tone=1.5)
     assert_allclose(det.noise, 1.5, rtol=0.05)
     assert len(found) >= 25
-    assert_allclose(np.median([p.tti_ad for p in found]), t_d - t_a, rtol=0.005)
+    assert_allclose(np.median([p.tti_ad for p in found]), tti, rtol=0.005)
 
 
 @pytest.mark.parametrize('share', [None, 10.0])
