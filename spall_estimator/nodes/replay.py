@@ -152,8 +152,10 @@ class BagReplay(Node):
         (once, on a loaded machine, a replay test got 17 of its 25 frames; which were
         missing was not recorded).
         """
+        deadline = time.monotonic() + ACK_WAIT_S
         for pub in self._pubs.values():
-            pub.wait_for_all_acked(Duration(seconds=ACK_WAIT_S))
+            left = max(deadline - time.monotonic(), 0.0)
+            pub.wait_for_all_acked(Duration(nanoseconds=int(left * 1e9)))
         self.finished = True
 
     def destroy_node(self) -> None:
