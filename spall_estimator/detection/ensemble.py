@@ -48,7 +48,7 @@ import numba
 import numpy as np
 import numpy.typing as npt
 from scipy.ndimage import correlate1d
-from scipy.signal import oaconvolve
+from scipy.signal import fftconvolve
 
 from spall_estimator.detection import kernels
 from spall_estimator.detection.detector import hann, mad
@@ -244,9 +244,10 @@ def track(score, delta, back, start, stop, first, period, half, inv2var):
         t = t1
 
 
-#: a matched filter up to this long is applied directly, longer ones by FFT (direct is
-#: twice as quick at 150-300 taps on 80 ms batches, even at 600) [samples]
-DIRECT_TAPS = 400
+#: a matched filter is applied directly while its taps times the batch's samples stay
+#: under this, by FFT beyond (a 318-tap template costs the same both ways on a 4096-sample
+#: batch, 1.1 ms direct and 0.7 ms by FFT on 12800 samples, 2.9 and 1.6 ms on 32768) [1]
+DIRECT_PRODUCT = 1_300_000
 
 
 class ImpactTracker:
@@ -418,9 +419,9 @@ class ImpactTracker:
             return -np.correlate(seg, self._spike, mode='valid')
         h = self._template
         seg = self._y[lo - self._pre - b0:hi + self._post - b0]
-        if h.size <= DIRECT_TAPS:
+        if h.size * seg.size <= DIRECT_PRODUCT:
             return np.correlate(seg, h, mode='valid')[:hi - lo]
-        return oaconvolve(seg, h[::-1], mode='valid')[:hi - lo]
+        return fftconvolve(seg, h[::-1], mode='valid')[:hi - lo]
 
     def _advance(self, end: int, nominal: float) -> None:
         s = self.settings
