@@ -18,16 +18,16 @@ One estimator process serving N bearings at real time (issue 14): CPU, memory, d
 Starts the installed estimator with ``bearings:=[b0, b1, ...]`` on the Table 1 bearing,
 and from this process publishes, at real time, each bearing's ``/<name>/accel`` (51.2 kHz,
 1024-sample frames, pre-simulated with the reduced model: spalls of 0, 1, 2 and 3 mm in
-turn) and ``/<name>/joint_states`` (20 Hz). After ``--warm-up`` seconds it measures, over
-``--seconds``, the estimator process's CPU (from /proc, as a share of one core, and per
-bearing) and its RSS, then reads every bearing's diagnostics: frames received, dropped
-frames (seq gaps) and the width.
+turn, or those of ``--widths``) and ``/<name>/joint_states`` (20 Hz). After ``--warm-up``
+seconds it measures, over ``--seconds``, the estimator process's CPU (from /proc, as a
+share of one core, and per bearing) and its RSS, then reads every bearing's diagnostics:
+frames received, dropped frames (seq gaps) and the width.
 
 ``--noise-ratio R`` adds white noise to every stream, of std the 2 mm spall's impact peak
 over R (issue 16: a noisy machine, where the impact tracker and the ensemble run).
 
 Run: .venv/bin/python benchmarks/bench_drivetrain.py [--bearings 1,4,8] [--seconds 60]
-     [--executor events|single_threaded] [--noise-ratio R]
+     [--executor events|single_threaded] [--noise-ratio R] [--widths 0,1,2,3]
 (it sets ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST and a domain of its own.)
 """
 
@@ -51,21 +51,23 @@ FS, FRAME = 51200.0, 1024
 WIDTHS = (0.0, 1e-3, 2e-3, 3e-3)
 
 
-def streams(n_frames: int, noise_ratio: float = 0.0) -> tuple[list[np.ndarray], float]:
-    """Each bearing's frames and the noise std added to them [m/s^2]."""
+def streams(n_frames: int, noise_ratio: float = 0.0, widths: tuple[float, ...] = WIDTHS
+            ) -> tuple[list[np.ndarray], float]:
+    """Each bearing's frames (spall widths [m] in turn) and the noise std added [m/s^2]."""
     from spall_estimator.estimation.estimator import SpallEstimator
     from spall_estimator.physics.bearing import Bearing
     from spall_estimator.simulation.simulator import BearingSimulator
     b = Bearing()
     out = []
-    for k, width in enumerate(WIDTHS):
+    for k, width in enumerate(widths):
         sim = BearingSimulator(b, width, 20.0, b.inner_ring_weight, model='reduced', seed=k)
         out.append(sim.read(n_frames * FRAME))
     std = 0.0
     if noise_ratio > 0:
-        # the impact peak: the 2 mm stream's acceleration at its detected impacts
+        # the impact peak: a 2 mm stream's acceleration at its detected impacts
         probe = SpallEstimator(b, FS, b.inner_ring_weight)
-        x = out[WIDTHS.index(2e-3)]
+        x = BearingSimulator(b, 2e-3, 20.0, b.inner_ring_weight, model='reduced',
+                             seed=2).read(int(5 * FS))
         probe.process(x[:int(5 * FS)], 0.0, 20.0)
         peak = float(np.median([np.abs(x[int(round(p.t_d * FS)) - 1:
                                          int(round(p.t_d * FS)) + 2]).max()
@@ -76,8 +78,8 @@ def streams(n_frames: int, noise_ratio: float = 0.0) -> tuple[list[np.ndarray], 
     return [x.reshape(n_frames, FRAME) for x in out], std
 
 
-def run(n: int, seconds: float, warm_up: float, executor: str, noise_ratio: float
-        ) -> dict:
+def run(n: int, seconds: float, warm_up: float, executor: str, noise_ratio: float,
+        widths: tuple[float, ...] = WIDTHS) -> dict:
     import rclpy
     from diagnostic_msgs.msg import DiagnosticArray
     from rclpy.qos import QoSProfile, ReliabilityPolicy
@@ -87,7 +89,7 @@ def run(n: int, seconds: float, warm_up: float, executor: str, noise_ratio: floa
 
     names = [f'b{k}' for k in range(n)]
     n_frames = int((seconds + warm_up + 5.0) * FS / FRAME)
-    data, std = streams(n_frames, noise_ratio)
+    data, std = streams(n_frames, noise_ratio, widths)
     lib = Path(sys.prefix) / 'lib' / 'spall_estimator'
     est = subprocess.Popen([str(lib / 'estimator'), '--ros-args', '--params-file',
                             str(REPO / 'config' / 'table1.yaml'), '-p',
@@ -151,7 +153,7 @@ def run(n: int, seconds: float, warm_up: float, executor: str, noise_ratio: floa
     for k, b in enumerate(names):
         stream = diag.get(f'{b}/spall_estimator: Input stream', {})
         estimate = diag.get(f'{b}/spall_estimator: Spall estimate', {})
-        measured['bearings'].append((b, WIDTHS[k % len(WIDTHS)], stream.get('Frames received'),
+        measured['bearings'].append((b, widths[k % len(widths)], stream.get('Frames received'),
                                      stream.get('Dropped frames (seq gaps)'),
                                      estimate.get('Spall width (mm)'),
                                      estimate.get('Estimate basis')))
@@ -166,11 +168,14 @@ def main() -> None:
     parser.add_argument('--executor', choices=('events', 'single_threaded'), default='events')
     parser.add_argument('--noise-ratio', type=float, default=0.0, metavar='R',
                         help='white noise of std the impact peak over R (default none)')
+    parser.add_argument('--widths', default='0,1,2,3', metavar='MM',
+                        help='comma-separated spall widths of the bearings in turn [mm]')
     args = parser.parse_args()
+    widths = tuple(float(v) * 1e-3 for v in args.widths.split(','))
     print(f'estimator process, 51.2 kHz, 1024-sample frames, {args.seconds:g} s measured '
           f'after {args.warm_up:g} s, executor {args.executor}')
     for n in (int(v) for v in args.bearings.split(',')):
-        m = run(n, args.seconds, args.warm_up, args.executor, args.noise_ratio)
+        m = run(n, args.seconds, args.warm_up, args.executor, args.noise_ratio, widths)
         if m['noise_std']:
             print(f'noise std {m["noise_std"]:.2f} m/s^2 (ratio {args.noise_ratio:g})')
         print(f'{n} bearing{"s" if n > 1 else ""}: CPU {100 * m["cpu"]:.1f}% of a core '

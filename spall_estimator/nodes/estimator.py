@@ -63,8 +63,10 @@ OK, WARN, ERROR, STALE = (DiagnosticStatus.OK, DiagnosticStatus.WARN, Diagnostic
                           DiagnosticStatus.STALE)
 STALE_AFTER_S = 2.0
 #: frames are joined into blocks of this much stream before detection [s]: the core's cost
-#: is mostly per call (2.5% of a core in 1024-sample calls at 51.2 kHz, 1.4% in 4096)
-BLOCK_SECONDS = 0.08
+#: is partly per call (2.5% of a core in 1024-sample calls at 51.2 kHz, 1.4% in 4096; a
+#: noisy bearing, its tracker running, 8.4-8.9% of a core in 0.08 s blocks, 6.8-6.9% in
+#: 0.25 s, BENCHMARKS.md); passages and widths come out up to a block later
+BLOCK_SECONDS = 0.25
 #: wall time between two fits of the growth trend [s], and the most points it keeps [1]
 TREND_EVERY_S = 5.0
 TREND_POINTS = 200_000
