@@ -700,7 +700,7 @@ class SpallEstimator:
             self._tracker.total // self._ensemble_every()) + 10 ** 12 * self._changes
 
     def _ensemble_every(self) -> int:
-        """Give the new tracked passages between two timings of the ensemble [1]."""
+        """New tracked passages between two timings of the ensemble [1]."""
         full = self._tracker.count >= self._tracker.settings.max_passages
         return FULL_ENSEMBLE_EVERY if full else ENSEMBLE_EVERY
 
