@@ -103,12 +103,9 @@ LINE_DB = 13.0
 #: 0.03-0.15% whatever the noise (BENCHMARKS.md) [1]
 LINE_MIN_SHARE = 0.01
 
-#: new ensemble passages between two timings of the ensemble while it fills (a timing with
-#: its bootstrap of a full ensemble costs 10-15 ms) [1]
+#: new ensemble passages between two timings of the ensemble (a timing with its bootstrap
+#: costs about 20 ms) [1]
 ENSEMBLE_EVERY = 96
-#: the same once the ensemble holds its most passages (EnsembleSettings.max_passages): each
-#: timing then renews a fifth of it (a noisy node's timings cost 1.1% of a core at 96) [1]
-FULL_ENSEMBLE_EVERY = 192
 
 #: the impact tracker runs while the single passages of this much recent stream are fewer
 #: than MIN_DETECTION_RATE of its ball passes (or than 6): a clean stream does not pay for
@@ -697,12 +694,7 @@ class SpallEstimator:
     def revision(self) -> int:
         """Count that changes whenever the estimate may have: passages, ensemble, load, method."""
         return self._n_found + self.n_rejected + 1000003 * (
-            self._tracker.total // self._ensemble_every()) + 10 ** 12 * self._changes
-
-    def _ensemble_every(self) -> int:
-        """New tracked passages between two timings of the ensemble [1]."""
-        full = self._tracker.count >= self._tracker.settings.max_passages
-        return FULL_ENSEMBLE_EVERY if full else ENSEMBLE_EVERY
+            self._tracker.total // ENSEMBLE_EVERY) + 10 ** 12 * self._changes
 
     @property
     def shaft_hz(self) -> float:
@@ -822,8 +814,7 @@ class SpallEstimator:
         """
         Give the ensemble's timing, the ball-pass line [dB] and its amplitude [m/s^2].
 
-        All are recomputed every :data:`ENSEMBLE_EVERY` passages (:data:`FULL_ENSEMBLE_EVERY`
-        once the ensemble is full).
+        All are recomputed every :data:`ENSEMBLE_EVERY` passages.
         """
         tr = self._tracker
         if tr.count == 0 or not self._speed_hz > 0:
@@ -831,8 +822,7 @@ class SpallEstimator:
         since = -math.inf
         if self.window_seconds > 0:
             since = float(tr.times()[-1]) - self.window_seconds
-        every = self._ensemble_every()
-        key = (tr.total // every, every, self._speed_hz if tr.count < ENSEMBLE_EVERY else 0,
+        key = (tr.total // ENSEMBLE_EVERY, self._speed_hz if tr.count < ENSEMBLE_EVERY else 0,
                since)
         if self._ens[0] == key:
             return self._ens[1:]
