@@ -21,7 +21,8 @@ from numpy.testing import assert_allclose
 import pytest
 from spall_estimator.detection.detector import EventDetector
 from spall_estimator.detection.ensemble import BallPassLine, EnsembleSettings, ImpactTracker
-from spall_estimator.detection.ensemble import time_ensemble, track, track_direct
+from spall_estimator.detection.ensemble import DIRECT_PRODUCT, matched_filter, time_ensemble
+from spall_estimator.detection.ensemble import track, track_direct
 from spall_estimator.estimation.estimator import BASIS_ENSEMBLE, BASIS_PASSAGES, FLAG_NOISE
 from spall_estimator.estimation.estimator import SpallEstimator, timing_model
 from spall_estimator.physics.bearing import Bearing
@@ -271,3 +272,18 @@ def test_compiled_bootstrap_times_every_resample_as_the_detector_does(noise, see
     assert loop.tti_boot.size == batch.tti_boot.size == 100
     assert np.array_equal(loop.tti_boot, batch.tti_boot)
     assert loop.tti_ad == batch.tti_ad and loop.resolved == batch.resolved
+
+
+@pytest.mark.parametrize('n', [2048, 12800, 32768])
+def test_matched_filter_by_fft_is_the_direct_correlation(n):
+    # a 318-tap template (the tracker's at 20 rps) on batches either side of the switch
+    rng = np.random.default_rng(n)
+    h = rng.normal(size=318)
+    y = rng.normal(size=n + h.size - 1)
+    got = matched_filter(y, h)
+    want = np.array([np.dot(y[i:i + h.size], h) for i in range(n)])
+    assert got.size == n
+    assert_allclose(got, want, rtol=0, atol=1e-11 * np.abs(want).max())
+    assert (h.size * y.size > DIRECT_PRODUCT) == (n > 2048)   # both ways are tried
+    with pytest.raises(ValueError, match='taps'):
+        matched_filter(y[:10], h)

@@ -250,6 +250,25 @@ def track(score, delta, back, start, stop, first, period, half, inv2var):
 DIRECT_PRODUCT = 1_300_000
 
 
+def matched_filter(y: npt.ArrayLike, h: npt.ArrayLike) -> npt.NDArray[np.float64]:
+    """
+    Correlate a signal with a template, directly or by FFT, whichever is the quicker.
+
+    :param y: signal [m/s^2].
+    :param h: template, no longer than ``y`` [1].
+    :returns: ``sum_j y[i + j] h[j]`` for the ``y.size - h.size + 1`` whole overlaps
+        (``np.correlate(y, h, 'valid')``) [m/s^2].
+    :raises ValueError: for an empty template or one longer than the signal.
+    """
+    y = np.asarray(y, dtype=np.float64)
+    h = np.asarray(h, dtype=np.float64)
+    if h.size == 0 or h.size > y.size:
+        raise ValueError(f'matched_filter needs 1 to {y.size} taps, got {h.size}')
+    if h.size * y.size <= DIRECT_PRODUCT:
+        return np.correlate(y, h, mode='valid')
+    return fftconvolve(y, h[::-1], mode='valid')
+
+
 class ImpactTracker:
     """
     Follow the impacts through the stream and keep the passages aligned on them.
@@ -417,11 +436,8 @@ class ImpactTracker:
             r = self._spike.size // 2
             seg = self._y[lo - r - b0:hi + r - b0]
             return -np.correlate(seg, self._spike, mode='valid')
-        h = self._template
         seg = self._y[lo - self._pre - b0:hi + self._post - b0]
-        if h.size * seg.size <= DIRECT_PRODUCT:
-            return np.correlate(seg, h, mode='valid')[:hi - lo]
-        return fftconvolve(seg, h[::-1], mode='valid')[:hi - lo]
+        return matched_filter(seg, self._template)[:hi - lo]
 
     def _advance(self, end: int, nominal: float) -> None:
         s = self.settings
