@@ -22,10 +22,13 @@ estimator, the end-to-end latency of a frame (receive time minus the stamp of it
 sample), the CPU share of each node (from /proc), and the estimator's RSS at start and
 end with its slope.
 
+``--speed-drift F`` gives the simulator a slow random speed drift of relative std F, which
+its joint_states follow.
+
 ``--noise-std S`` sets the simulator's white noise (m/s^2; 4.0 is an impact-to-noise ratio of
 about 3 for its 2 mm spall: issue 16's noisy bearing, tracker and ensemble running).
 
-Run: .venv/bin/python benchmarks/bench_nodes.py [--seconds 60] [--noise-std S]
+Run: .venv/bin/python benchmarks/bench_nodes.py [--seconds 60] [--noise-std S] [--speed-drift F]
 (source scripts/ros_env.sh first, or let the script pick a domain: it sets
 ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST and a domain of its own.)
 """
@@ -52,6 +55,9 @@ def main() -> None:
     parser.add_argument('--seconds', type=float, default=60.0)
     parser.add_argument('--noise-std', type=float, default=0.0,
                         help="the simulator's white noise std [m/s^2] (default none)")
+    parser.add_argument('--speed-drift', type=float, default=0.0,
+                        help="the simulator's sensor.speed_drift [1] (default none): the "
+                        'speed in joint_states then changes with every message')
     args = parser.parse_args()
     import rclpy
     from diagnostic_msgs.msg import DiagnosticArray
@@ -63,7 +69,8 @@ def main() -> None:
     est = subprocess.Popen([str(lib / 'estimator'), *params], stdout=subprocess.DEVNULL,
                            stderr=subprocess.DEVNULL)
     time.sleep(1.0)
-    sim = subprocess.Popen([str(lib / 'simulator'), *params, '-p', f'noise.std:={args.noise_std}'],
+    sim = subprocess.Popen([str(lib / 'simulator'), *params, '-p', f'noise.std:={args.noise_std}',
+                            '-p', f'sensor.speed_drift:={args.speed_drift}'],
                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     rclpy.init()
     node = rclpy.create_node('bench_nodes')

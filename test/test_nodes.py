@@ -30,6 +30,7 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from spall_estimator.estimation.estimator import SpallEstimator
 from spall_estimator.nodes.common import frame_message
+from spall_estimator.nodes.estimator import _joinable, SPEED_JOIN_SHARE
 from spall_estimator.physics.bearing import Bearing
 from spall_estimator.simulation.simulator import BearingSimulator
 from std_msgs.msg import Float64, Float64MultiArray
@@ -500,3 +501,16 @@ def test_demo_of_a_drivetrain(ros_env):
         assert ', 0 dropped, stream at ' in line, line
         assert float(line.split('stream at ', 1)[1].split(' x', 1)[0]) > 0.0
     assert 'CPU of one core: estimator process' in result.stdout
+
+
+def test_frames_whose_measured_speed_drifts_join_one_block():
+    # a measured speed changes with every joint state: frames within SPEED_JOIN_SHARE of
+    # the block's first speed join it (processed at their mean speed), others start anew;
+    # a frame without a speed never joins one with a speed
+    first = 20.0
+    assert _joinable(first * (1 + 0.5 * SPEED_JOIN_SHARE), first)
+    assert _joinable(first * (1 - 0.9 * SPEED_JOIN_SHARE), first)
+    assert not _joinable(first * (1 + 1.5 * SPEED_JOIN_SHARE), first)
+    assert _joinable(None, None)
+    assert not _joinable(None, first) and not _joinable(first, None)
+    assert _joinable(0.0, 0.0) and not _joinable(1e-9, 0.0)

@@ -285,7 +285,13 @@ class TimingModel:
         return widths, flags
 
 
-@lru_cache(maxsize=64)
+#: operating points whose tables are kept: a table takes about 28 ms to make and 3.5 kB to
+#: keep, and a shaft drifting by 3% around 10 rps visits 330 of the 0.05% steps the speed
+#: is quantised to (64 kept, a drifting noisy node spent half a core remaking them) [1]
+MODELS_KEPT = 1024
+
+
+@lru_cache(maxsize=MODELS_KEPT)
 def timing_model(bearing: Bearing, shaft_hz: float, radial_load: float,
                  method: str = DEFAULT_METHOD) -> TimingModel:
     """
@@ -560,7 +566,7 @@ class SpallEstimator:
         key = (shaft_hz, self.radial_load, self.method)
         model = self._models.get(key)
         if model is None:
-            if len(self._models) > 256:
+            if len(self._models) > MODELS_KEPT:
                 self._models.clear()
             # quantise the speed to 0.05% so slow drifts reuse the cached tables
             q = float(f'{shaft_hz:.4g}')

@@ -71,6 +71,11 @@ BLOCK_SECONDS = 0.25
 TREND_EVERY_S = 5.0
 TREND_POINTS = 200_000
 SPEED_MAX_AGE_S = 1.0
+#: frames join a block while their speed stays within this share of its first frame's;
+#: the block is then processed at its frames' mean speed, within half of it of each
+#: frame's own (a measured speed changes with every joint state: joined only when equal,
+#: a shaft drifting by 3% gave blocks of one joint state, 50 ms) [1]
+SPEED_JOIN_SHARE = 2.5e-3
 #: a block still pending after this long without frames is processed anyway [s]
 IDLE_FLUSH_S = 0.5
 
@@ -132,6 +137,8 @@ class SpallEstimatorNode(Node):
         self._pending_n = 0
         self._pending_t0 = 0.0
         self._pending_speed: float | None = None
+        self._pending_speed_sum = 0.0   # sum of the pending frames' speed x samples [Hz]
+        self._pending_speed_varies = False
         self.dropped = 0
         self.bad = 0
         self.rate_mismatch = 0
@@ -321,12 +328,17 @@ class SpallEstimatorNode(Node):
         self._next_t = frame.t0 + frame.duration
         self.frames += 1
         speed = self._shaft_hz(frame.t0)
-        if self._pending and speed != self._pending_speed:
+        if self._pending and not _joinable(speed, self._pending_speed):
             self._flush()
         if not self._pending:
             self._pending_t0, self._pending_speed = frame.t0, speed
+            self._pending_speed_sum = 0.0
+            self._pending_speed_varies = False
         self._pending.append(frame.samples)
         self._pending_n += frame.samples.size
+        if speed is not None:
+            self._pending_speed_sum += speed * frame.samples.size
+            self._pending_speed_varies |= speed != self._pending_speed
         if self._pending_n >= BLOCK_SECONDS * frame.sample_rate:
             self._flush()
 
@@ -341,6 +353,8 @@ class SpallEstimatorNode(Node):
             return
         x = self._pending[0] if len(self._pending) == 1 else np.concatenate(self._pending)
         t0, speed = self._pending_t0, self._pending_speed
+        if speed is not None and self._pending_speed_varies:
+            speed = self._pending_speed_sum / x.size
         self._pending.clear()
         self._pending_n = 0
         passes = self.core.process(x, t0, speed)
@@ -466,6 +480,13 @@ class SpallEstimatorNode(Node):
              else f'{self.trend.time_to_error / 3600.0:.4g}'),
         ])
         return st
+
+
+def _joinable(speed: float | None, first: float | None) -> bool:
+    """Tell whether a frame of ``speed`` may join a block begun at ``first`` [Hz]."""
+    if speed is None or first is None:
+        return speed is None and first is None
+    return abs(speed - first) <= SPEED_JOIN_SHARE * abs(first)
 
 
 def _per_hour(rate: float) -> str:
