@@ -72,9 +72,10 @@ TREND_EVERY_S = 5.0
 TREND_POINTS = 200_000
 SPEED_MAX_AGE_S = 1.0
 #: frames join a block while their speed stays within this share of its first frame's;
-#: the block is then processed at its frames' mean speed, within half of it of each
-#: frame's own (a measured speed changes with every joint state: joined only when equal,
-#: a shaft drifting by 3% gave blocks of one joint state, 50 ms) [1]
+#: the block is then processed at its frames' mean speed (for a steady drift within half
+#: this share of each frame's own, within twice it at worst; a measured speed changes with
+#: every joint state: joined only when equal, a shaft drifting by 3% gave blocks of one
+#: joint state, 50 ms) [1]
 SPEED_JOIN_SHARE = 2.5e-3
 #: a block still pending after this long without frames is processed anyway [s]
 IDLE_FLUSH_S = 0.5
