@@ -150,11 +150,16 @@ def test_estimator_fed_by_a_test_publisher(node, ros_env):
     accel = node.create_publisher(Float64MultiArray, 'accel', QOS)
     joints = node.create_publisher(JointState, 'joint_states', 10)
     widths = []
-    node.create_subscription(Float64, 'spall/width', lambda m: widths.append(m.data), 10)
+    width_sub = node.create_subscription(Float64, 'spall/width',
+                                         lambda m: widths.append(m.data), 10)
     diag = diagnostics_listener(node)
     est = start('estimator', ros_env)
     try:
-        assert spin_until(node, lambda: accel.get_subscription_count() > 0, 20)
+        # every topic matched first: what goes out before its match is lost (a burst gives
+        # a width once per 0.25 s block of stream, a few in all)
+        assert spin_until(node, lambda: accel.get_subscription_count() > 0
+                          and joints.get_subscription_count() > 0
+                          and width_sub.get_publisher_count() > 0, 20)
         base = 1_000_000_000_000
         for frame in sim.frames(2048, 60):  # 2.4 s of stream, sent faster than real time
             t_ns = base + int(round(frame.t0 * 1e9))

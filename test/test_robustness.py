@@ -46,7 +46,8 @@ class Feed:
         self.seq = 0
         self.widths = []
         self.diag = {}
-        node.create_subscription(Float64, 'spall/width', lambda m: self.widths.append(m.data), 50)
+        self.width_sub = node.create_subscription(Float64, 'spall/width',
+                                                  lambda m: self.widths.append(m.data), 50)
 
         def on_diag(msg):
             for st in msg.status:
@@ -99,9 +100,12 @@ def feed(ros_env, node):
     f.frames = f.sim.frames(1024)
     end = time.monotonic() + 30
     # both topics matched before the first message (a joint state sent before its
-    # subscription matched is lost, and the frames then read speed_missing)
-    while (f.accel.get_subscription_count() == 0 or f.joints.get_subscription_count() == 0) \
-            and time.monotonic() < end:
+    # subscription matched is lost, and the frames then read speed_missing), and the
+    # estimator's spall/width matched to this listener: the node publishes a width at most
+    # once per 0.25 s block, so a burst of 40 frames gives three or four, all lost when they
+    # go out before the match (likely why a fresh-clone run had none in 16 s; not proven)
+    while (f.accel.get_subscription_count() == 0 or f.joints.get_subscription_count() == 0
+           or f.width_sub.get_publisher_count() == 0) and time.monotonic() < end:
         f.spin(0.1)
     f.proc = proc
     yield f
