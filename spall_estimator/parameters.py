@@ -295,8 +295,9 @@ ESTIMATOR_PARAMS: tuple[ParamSpec, ...] = (
               'over, back from the newest estimate [s].', minimum=1.0, maximum=3.2e8),
     ParamSpec('output.min_period', float, 'Least stream time between two evaluations of '
               'the windowed estimate, and so between two spall/width messages [s]; 0 for '
-              'every update (the estimate costs more than the detection).', minimum=0.0,
-              maximum=3600.0),
+              'every update (the estimate costs more than the detection). The node detects '
+              'on blocks of 0.25 s of stream, so it evaluates at most once a block.',
+              minimum=0.0, maximum=3600.0),
     ParamSpec('hardware_id', str, 'Identifier of the monitored bearing.', read_only=True),
     ParamSpec('qos.reliability', str, "Reliability of the accel subscription: 'reliable' "
               "or 'best_effort'.", choices=('reliable', 'best_effort'), read_only=True),
