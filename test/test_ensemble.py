@@ -198,6 +198,48 @@ def test_general_model_at_ratio_three():
     assert abs(e.width / 2e-3 - 1.0) < 0.03
 
 
+def drifting(width, ratio, share=0.04, seconds=10.0, chunk=0.5, seed=11):
+    """
+    Phenomenological passages on a shaft drifting between 1 -/+ share of HZ, noise added.
+
+    The speed follows a cosine from its low end through its high end and back, one step
+    every ``chunk`` seconds, each step's passages at their own period and A-to-D time.
+    Returns the signal [m/s^2] and the speed of each of its 1024-sample frames [Hz].
+    """
+    xs, speeds, peaks = [], [], []
+    for k in range(int(seconds / chunk)):
+        hz = HZ * (1.0 - share * math.cos(2.0 * math.pi * (k + 0.5) * chunk / seconds))
+        tm = timing_model(B, hz, F)
+        tad = float(np.interp(width, tm.widths, tm.tti_ad))
+        x, t_a = passage_signal(FS, chunk, 1.0 / B.ball_pass_frequency_outer(hz), tad,
+                                slip=0.01, seed=seed + k)
+        xs.append(x)
+        speeds.append(hz)
+        peaks += [-x[int((t + tad) * FS) - 2:int((t + tad) * FS) + 3].min() for t in t_a[:5]]
+    x = np.concatenate(xs)
+    frame_hz = [speeds[min(int(k / FS / chunk), len(speeds) - 1)]
+                for k in range(0, x.size - 1023, 1024)]
+    noise = np.random.default_rng(seed).normal(0.0, float(np.median(peaks)) / ratio, x.size)
+    return x + noise, frame_hz
+
+
+def test_ratio_three_on_a_drifting_shaft():
+    # the shaft drifts by 8% (a machine's speed wanders by a few %): the tracker keeps
+    # its passages (it restarted at every 5% and the ensemble was never resolved) and the
+    # ensemble, of the passages within 5% of the last speed, is read at their mean speed
+    # (read at the last speed, 2.3% narrow)
+    x, speeds = drifting(2.5e-3, 3.0)
+    est = SpallEstimator(B, FS, F, window_passes=10_000)
+    for j, k in enumerate(range(0, x.size - 1023, 1024)):
+        est.process(x[k:k + 1024], k / FS, speeds[j])
+    e = est.estimate()
+    assert e.basis == BASIS_ENSEMBLE
+    assert FLAG_NOISE not in e.flags
+    assert abs(e.width / 2.5e-3 - 1.0) < 0.015
+    # the passages of 19.2-20.2 Hz of the 19.2-20.8 Hz the shaft went through
+    assert 0.4 * est._tracker.total < e.n_passes < 0.8 * est._tracker.total
+
+
 def test_ratio_one_is_flagged_not_guessed():
     e = feed(pheno(2.5e-3, 1.0))
     assert FLAG_NOISE in e.flags

@@ -22,8 +22,8 @@ from conftest import executable, simulate_bag
 import numpy as np
 from numpy.testing import assert_allclose
 import pytest
-from spall_estimator.estimation.estimator import _segments, median_interval, SpallEstimator
-from spall_estimator.estimation.estimator import CORNER_WIDTH_FACTOR, timing_model
+from spall_estimator.estimation.estimator import _node_speed, _segments, CORNER_WIDTH_FACTOR
+from spall_estimator.estimation.estimator import median_interval, SpallEstimator, timing_model
 from spall_estimator.physics import closed_form as cf
 from spall_estimator.physics.bearing import Bearing
 from spall_estimator.simulation.sensor import SensorOptions
@@ -48,6 +48,25 @@ def test_timing_model_is_the_closed_form_plus_the_segments():
     assert model.width(0.5 * lo) == (model.lower_bound, ('below_lower_bound',))
     assert model.width(2.0 * hi)[1] == ('beyond_floor_limit',)
     assert model.lower_bound >= cf.lower_bound(B, 20.0, F)
+
+
+@pytest.mark.parametrize('hz', [10.35, 29.95, 57.0])
+def test_timing_model_between_speed_nodes_is_the_forward_model_at_its_speed(hz):
+    # the table at a speed between two nodes of the grid is interpolated from theirs: it
+    # must still invert the forward model (Eq. 21-25 plus the segments) at its own speed
+    model = timing_model(B, hz, F)
+    below = timing_model(B, _node_speed(math.floor(70 * math.log2(hz / 10.0))), F)
+    for width in (0.9e-3, 2e-3, 4e-3):
+        t_ad = cf.tti_from_width(B, width, hz, F, 'polar-exact') + sum(
+            _segments(B, hz, F, width))
+        w, flags = model.width(t_ad)
+        assert flags == ()
+        assert_allclose(w, width, rtol=2e-3)
+        # the node below is slower: the same time there is a narrower spall, by about the
+        # ratio of the speeds (up to 1%), far more than the tolerance above
+        assert below.width(t_ad)[0] < w * (1.0 - 0.1 * (1.0 - below.shaft_hz / hz))
+    with pytest.raises(ValueError, match='positive number of hertz'):
+        timing_model(B, 0.0, F)
 
 
 def test_median_interval_covers_the_median():

@@ -291,10 +291,12 @@ class ImpactTracker:
         """Forget the stream and the ensemble."""
         self._pre = 0
         self._post = 0
-        self._ref_hz = math.nan
+        self._ref_hz = math.nan        # speed the passages' geometry was set for [Hz]
+        self._hz = math.nan            # speed of the latest call [Hz]
         self._segs = np.zeros((0, 0))
         self._nulls = np.zeros((0, 0))
         self._seg_t = np.zeros(0)
+        self._seg_hz = np.zeros(0)
         self._seg_score = np.zeros(0)
         self._seg_null = np.zeros(0)
         self._count = 0
@@ -343,22 +345,41 @@ class ImpactTracker:
         """Measured spacing of the impacts over the nominal ball-pass period [1]."""
         return float(np.median(self._spacings)) if len(self._spacings) >= 8 else 1.0
 
-    def passages(self, since: float = -math.inf) -> npt.NDArray[np.float64]:
+    def passages(self, since: float = -math.inf, near_hz: float = math.nan
+                 ) -> npt.NDArray[np.float64]:
         """
         Give the aligned passages, oldest first.
 
         :param since: only those whose impact is at or after this stream time [s].
+        :param near_hz: only those taken at a shaft speed within :data:`SPEED_SHARE` of
+            this one [Hz] (NaN: at any speed).
         :returns: array ``(count, pre + post)`` [m/s^2]; the impact at column ``pre``.
         """
-        return self._segs[self._kept(since)]
+        return self._segs[self._kept(since, near_hz)]
 
-    def _kept(self, since: float = -math.inf) -> npt.NDArray[np.int64]:
+    def _kept(self, since: float = -math.inf, near_hz: float = math.nan
+              ) -> npt.NDArray[np.int64]:
         """Ring-buffer rows of the passages at or after ``since`` [s], oldest first."""
         n = self._count
         order = (np.arange(n) + (self._head - n)) % max(self._segs.shape[0], 1)
-        return order[self._seg_t[order] >= since]
+        keep = self._seg_t[order] >= since
+        if math.isfinite(near_hz):
+            keep &= np.abs(self._seg_hz[order] - near_hz) <= SPEED_SHARE * near_hz
+        return order[keep]
 
-    def null_passages(self, since: float = -math.inf) -> npt.NDArray[np.float64]:
+    def speeds(self, since: float = -math.inf, near_hz: float = math.nan
+               ) -> npt.NDArray[np.float64]:
+        """
+        Give the shaft speed each passage was taken at, as :meth:`passages` selects them.
+
+        :param since: see :meth:`passages` [s].
+        :param near_hz: see :meth:`passages` [Hz].
+        :returns: speeds [Hz], oldest first.
+        """
+        return self._seg_hz[self._kept(since, near_hz)]
+
+    def null_passages(self, since: float = -math.inf, near_hz: float = math.nan
+                      ) -> npt.NDArray[np.float64]:
         """
         Give the signal half a period after each impact, aligned on its best score there.
 
@@ -367,25 +388,27 @@ class ImpactTracker:
         impact, aligned the same way, whose average shows how deep that spike is.
 
         :param since: only those whose impact is at or after this stream time [s].
+        :param near_hz: see :meth:`passages` [Hz].
         :returns: array ``(count, pre + post)`` [m/s^2].
         """
-        return self._nulls[self._kept(since)]
+        return self._nulls[self._kept(since, near_hz)]
 
     def times(self) -> npt.NDArray[np.float64]:
         """Stream times of the ensemble's impacts, oldest first [s]."""
         return self._seg_t[self._kept()]
 
-    def scores(self, since: float = -math.inf
+    def scores(self, since: float = -math.inf, near_hz: float = math.nan
                ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
         """
         How clearly each passage's impact was found, against noise alone.
 
         :param since: only passages whose impact is at or after this stream time [s].
+        :param near_hz: see :meth:`passages` [Hz].
         :returns: ``(score, null)`` per passage, oldest first [noise stds]: the score at
             the impact taken, and the highest score in a window as wide as the tracker's
             half a ball-pass period later, where no impact is.
         """
-        keep = self._kept(since)
+        keep = self._kept(since, near_hz)
         return self._seg_score[keep], self._seg_null[keep]
 
     # --------------------------------------------------------------- stream
@@ -403,15 +426,22 @@ class ImpactTracker:
         """
         if not self.settings.enabled or y.size == 0:
             return
-        if not (math.isfinite(self._ref_hz) and abs(shaft_hz / self._ref_hz - 1.0) <= 0.05):
-            # a new operating point: its passages do not average with the old ones
+        jump = math.isfinite(self._hz) and abs(shaft_hz / self._hz - 1.0) > SPEED_SHARE
+        self._hz = float(shaft_hz)
+        if jump or not (math.isfinite(self._ref_hz)
+                        and abs(shaft_hz / self._ref_hz - 1.0) <= DRIFT_SHARE):
+            # a new operating point (the speed stepped, or drifted beyond what the
+            # passages' length was set for): its passages do not average with the old ones
             self._ref_hz = float(shaft_hz)
+            # (a drift of DRIFT_SHARE lengthens the widest flights into the room kept for
+            # a bounce, by 0.5 of its 1.5 ms at 10 Hz)
             self._pre = int(math.ceil((tti_max + BOUNCE_SECONDS) * self.fs)) + 32
             self._post = int(math.ceil(self.settings.post_seconds * self.fs)) + 16
             cap = self.settings.max_passages
             self._segs = np.zeros((cap, self._pre + self._post))
             self._nulls = np.zeros((cap, self._pre + self._post))
             self._seg_t = np.full(cap, -math.inf)
+            self._seg_hz = np.full(cap, math.nan)
             self._seg_score = np.zeros(cap)
             self._seg_null = np.zeros(cap)
             self._count = self._head = 0
@@ -500,6 +530,7 @@ class ImpactTracker:
         self._segs[self._head % cap] = seg
         self._nulls[self._head % cap] = null_seg
         self._seg_t[self._head % cap] = t
+        self._seg_hz[self._head % cap] = self._hz
         self._seg_score[self._head % cap] = score
         self._seg_null[self._head % cap] = null
         self._head = (self._head + 1) % cap
@@ -531,6 +562,15 @@ class ImpactTracker:
             self._delta -= float(self._delta[-1]) if self._delta.size else 0.0
 
 
+#: passages average together while their shaft speeds are within this share of each
+#: other's (the ensemble's, see :meth:`ImpactTracker.passages`), and a step of the speed
+#: larger than this between two calls starts the tracker anew [1]: a flight's time
+#: follows the speed, so a passage 5% slower smears A by 5% of the A-to-D time
+SPEED_SHARE = 0.05
+#: a speed drifting slowly further than this share from the one the passages' length was
+#: set for starts the tracker anew [1] (the shaft of a machine wanders by a few % around
+#: its set speed; restarting at every 5% lost the ensemble of a shaft drifting by 3%)
+DRIFT_SHARE = 0.1
 #: an impact may follow the first one by up to this much and be the deeper: the ensemble
 #: keeps room for it before the alignment, and D is the first of them [s]
 BOUNCE_SECONDS = 1.5e-3

@@ -24,7 +24,8 @@ its peak (a part of the impact's contact time). Both are taken from the
 reduced model of Sect. 2.3 (the outer ring driven by the closed-form ball
 trajectory, Eq. 26-38) at the operating point, so the forward model of a
 passage is ``t_AD(Δs) = t_BC(Δs; method) + (t_B - t_A) + (t_D - t_C)``, and the
-width of a measured time is its inverse, tabulated once per operating point.
+width of a measured time is its inverse, tabulated at a grid of shaft speeds for the
+load and interpolated between them (:func:`timing_model`).
 
 The windowed estimate is the median of the last passages' widths with a 95%
 distribution-free interval for the median (order statistics of the binomial).
@@ -285,27 +286,36 @@ class TimingModel:
         return widths, flags
 
 
-#: operating points whose tables are kept: a table takes about 28 ms to make and 3.5 kB to
-#: keep, and a shaft drifting by 3% around 10 rps visits 330 of the 0.05% steps the speed
-#: is quantised to (64 kept, a drifting noisy node spent half a core remaking them) [1]
+#: the tables are made at speeds this many to an octave apart (0.995%), on a grid through
+#: 10 Hz (so 5, 10, 20, 40 Hz are nodes), and interpolated linearly in log speed between two
+#: nodes: over 5-100 Hz and 14-110 kg a table between nodes reads the widths of the table
+#: made at its own speed to 1e-5-8e-5 (median), 8e-4 at worst near the lower bound, which
+#: is the table's own grain (two tables 0.01% of speed apart differ as much) [1]
+SPEED_NODES_PER_OCTAVE = 70
+#: the node the grid is laid through [Hz]
+SPEED_NODE_ORIGIN = 10.0
+#: node tables kept: one takes about 22 ms to make and 6 kB to keep; a shaft sweeping from
+#: 0.5 to 500 Hz crosses 700 nodes, a 3% drift 3-4 (a drifting noisy node, making a table
+#: per 0.05% of speed, spent half a core on them before the interpolation) [1]
 MODELS_KEPT = 1024
 
 
 @lru_cache(maxsize=MODELS_KEPT)
-def timing_model(bearing: Bearing, shaft_hz: float, radial_load: float,
-                 method: str = DEFAULT_METHOD) -> TimingModel:
+def _node_table(bearing: Bearing, node: int, radial_load: float, method: str
+                ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64],
+                           npt.NDArray[np.float64]]:
     """
-    Tabulate the forward model of an operating point (cached).
+    Forward model at one node of the speed grid, on its raw width grid (cached).
 
     :param bearing: the bearing.
-    :param shaft_hz: shaft speed [Hz].
+    :param node: index of the node; its speed is ``SPEED_NODE_ORIGIN 2^(node / N)`` with
+        ``N`` :data:`SPEED_NODES_PER_OCTAVE` [Hz].
     :param radial_load: radial load [N].
     :param method: one of :data:`ESTIMATOR_METHODS`.
-    :returns: the table.
+    :returns: ``(widths [m], t_BC [s], t_AD [s])``, 240 widths from the lower bound to the
+        floor limit (``t_BC`` is not positive where the ball does not disconnect).
     """
-    if method not in ESTIMATOR_METHODS:
-        known = ', '.join(ESTIMATOR_METHODS)
-        raise ValueError(f'unknown method {method!r}: use one of {known}')
+    shaft_hz = _node_speed(node)
     lb = cf.lower_bound(bearing, shaft_hz, radial_load)
     try:
         w_floor = cf.floor_limit(bearing, shaft_hz, radial_load, method='cartesian')
@@ -320,18 +330,54 @@ def timing_model(bearing: Bearing, shaft_hz: float, radial_load: float,
     fine[0] = lb
     t_bc = np.asarray(cf.tti_from_width(bearing, fine, shaft_hz, radial_load, method),
                       dtype=float)
-    t_ad = t_bc + np.interp(fine, coarse, seg)
+    return fine, t_bc, t_bc + np.interp(fine, coarse, seg)
+
+
+def _node_speed(node: int) -> float:
+    """Speed of a node of the table grid [Hz]."""
+    return SPEED_NODE_ORIGIN * 2.0 ** (node / SPEED_NODES_PER_OCTAVE)
+
+
+@lru_cache(maxsize=MODELS_KEPT)
+def timing_model(bearing: Bearing, shaft_hz: float, radial_load: float,
+                 method: str = DEFAULT_METHOD) -> TimingModel:
+    """
+    Tabulate the forward model of an operating point (cached).
+
+    The table is the node tables' (:data:`SPEED_NODES_PER_OCTAVE`) interpolated to the
+    speed, the node's own at a node.
+
+    :param bearing: the bearing.
+    :param shaft_hz: shaft speed [Hz], positive.
+    :param radial_load: radial load [N].
+    :param method: one of :data:`ESTIMATOR_METHODS`.
+    :returns: the table.
+    :raises ValueError: for an unknown method or a speed that is not a positive number.
+    """
+    if method not in ESTIMATOR_METHODS:
+        known = ', '.join(ESTIMATOR_METHODS)
+        raise ValueError(f'unknown method {method!r}: use one of {known}')
+    if not (math.isfinite(shaft_hz) and shaft_hz > 0.0):
+        raise ValueError(f'shaft speed must be a positive number of hertz, got {shaft_hz!r}')
+    x = SPEED_NODES_PER_OCTAVE * math.log2(shaft_hz / SPEED_NODE_ORIGIN)
+    node = math.floor(x + 1e-9)
+    share = x - node
+    fine, t_bc, t_ad = _node_table(bearing, node, radial_load, method)
+    if share > 1e-9:
+        fine_2, t_bc_2, t_ad_2 = _node_table(bearing, node + 1, radial_load, method)
+        fine = fine + share * (fine_2 - fine)
+        t_bc = t_bc + share * (t_bc_2 - t_bc)
+        t_ad = t_ad + share * (t_ad_2 - t_ad)
     # the table starts at the narrowest spall the method lets disconnect (its t_BC > 0;
     # Eq. 14 for the Cartesian forms, a little wider for polar-exact) and must increase
     start = int(np.argmax(t_bc > 0.0)) - 1 if np.any(t_bc > 0.0) else 0
     start = max(start, 0)
-    w_tab, t_tab = [fine[start]], [t_ad[start]]
-    for w, t in zip(fine[start + 1:], t_ad[start + 1:]):
-        if t > t_tab[-1]:
-            w_tab.append(w)
-            t_tab.append(t)
+    w_tab, t_tab = fine[start:], t_ad[start:]
+    keep = np.ones(t_tab.size, dtype=bool)
+    keep[1:] = t_tab[1:] > np.maximum.accumulate(t_tab)[:-1]
+    w_tab, t_tab = w_tab[keep], t_tab[keep]
     return TimingModel(bearing, float(shaft_hz), float(radial_load), method,
-                       np.array(w_tab), np.array(t_tab), float(w_tab[0]), float(w_tab[-1]))
+                       w_tab, t_tab, float(w_tab[0]), float(w_tab[-1]))
 
 
 class PassageEstimate(NamedTuple):
@@ -508,6 +554,7 @@ class SpallEstimator:
         # (key, timing, ball-pass line [dB], its amplitude [m/s^2]) of the last ensemble
         self._ens: tuple[tuple, EnsembleTiming | None, float, float] = \
             ((), None, math.nan, math.nan)
+        self._ens_hz = math.nan                 # mean speed of the ensemble's passages [Hz]
         self._ens_depth: tuple[int, float] = (-1, math.nan)   # (tracker total, depth)
         # (window state, then what _window_stats gives; the median impact peak alone)
         self._stats: tuple = ((),)
@@ -568,9 +615,7 @@ class SpallEstimator:
         if model is None:
             if len(self._models) > MODELS_KEPT:
                 self._models.clear()
-            # quantise the speed to 0.05% so slow drifts reuse the cached tables
-            q = float(f'{shaft_hz:.4g}')
-            model = self._models[key] = timing_model(self.bearing, q, self.radial_load,
+            model = self._models[key] = timing_model(self.bearing, shaft_hz, self.radial_load,
                                                      self.method)
         return model
 
@@ -832,16 +877,20 @@ class SpallEstimator:
                since)
         if self._ens[0] == key:
             return self._ens[1:]
-        segs = tr.passages(since)
+        # the passages taken near today's speed, their flights timed and read at their own
+        # mean speed (a flight's time goes as the inverse of the speed: the harmonic mean)
+        near = self._speed_hz
+        segs = tr.passages(since, near)
         timing = None
         if segs.shape[0] >= 2:
+            self._ens_hz = float(1.0 / np.mean(1.0 / tr.speeds(since, near)))
             timing = time_ensemble(segs, tr.pre, tr.fs, self._detector.time_events,
-                                   self._tti_window(self._speed_hz),
+                                   self._tti_window(self._ens_hz),
                                    self._detector.spike_kernel,
                                    self._detector.settings.impact_fraction, tr.settings,
                                    noise=self._detector.noise or 0.0,
-                                   scores=tr.scores(since), search=tr.window,
-                                   nulls=tr.null_passages(since),
+                                   scores=tr.scores(since, near), search=tr.window,
+                                   nulls=tr.null_passages(since, near),
                                    rows_timer=self._detector.time_first_impacts)
         ball_pass = self.bearing.ball_pass_frequency_outer(self._speed_hz)
         line = self._line.line_db(ball_pass)
@@ -851,7 +900,7 @@ class SpallEstimator:
     def _ensemble_estimate(self, ens: EnsembleTiming, flags: set[str], chain: dict
                            ) -> Estimate:
         """Give the estimate from the ensemble: its width, the bootstrap's 95% interval."""
-        model = self._model(self._speed_hz)
+        model = self._model(self._ens_hz)
         flags.discard(FLAG_LOW_DETECTION)
         flags.discard(FLAG_FEW)
         # the single passages' sharpness is that of the few the noise let through: the
@@ -864,11 +913,11 @@ class SpallEstimator:
             flags.add(FLAG_CHAIN)
         chain = dict(chain, sharpness=ens.sharpness)
         if ens.sharpness < self._detector.settings.impact_sharpness and \
-                ens.tti_ad <= self._corner_tti(self._speed_hz):
+                ens.tti_ad <= self._corner_tti(self._ens_hz):
             # as for a single passage: a broad spike this soon after A is the corner of the
             # re-loading, the ball does not fly (or too briefly to time)
             flags.add(FLAG_UNRESOLVED)
-            bound = self._corner_width(self._speed_hz)
+            bound = self._corner_width(self._ens_hz)
             return Estimate(bound, (0.0, bound), ens.tti_ad, ens.count, self.n_rejected,
                             self.method, tuple(sorted(flags)), self._impact_peak(),
                             basis=BASIS_ENSEMBLE, **chain)

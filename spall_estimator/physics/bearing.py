@@ -25,6 +25,7 @@ distribution of Eq. 15-16 and the contact damping of Eq. 49-53.
 from __future__ import annotations
 
 from dataclasses import dataclass, field, fields
+from functools import lru_cache
 import math
 
 import numpy as np
@@ -247,6 +248,10 @@ class Bearing:
         load = float(radial_load)
         if not math.isfinite(load) or load <= 0.0:
             raise ValueError(f'radial load must be a positive number of newtons, got {load!r}')
+        return _load_distribution(self, load)
+
+    def _solve_load_distribution(self, load: float) -> LoadDistribution:
+        """Solve Eq. 15-16 for a positive radial load [N] (see :meth:`load_distribution`)."""
         psi = self.azimuths
         cos_psi = np.cos(psi)
         k_e = self.equivalent_stiffness
@@ -265,6 +270,8 @@ class Bearing:
                                maxiter=200)
         defl = np.clip(ring_approach * cos_psi - half_cd, 0.0, None)
         loads = k_e * defl ** n
+        for arr in (psi, defl, loads):
+            arr.flags.writeable = False     # the solution is cached and shared
         inner_share = (k_e / self.inner_contact_stiffness) ** (1.0 / n)
         outer_share = (k_e / self.outer_contact_stiffness) ** (1.0 / n)
         return LoadDistribution(
@@ -302,3 +309,15 @@ class Bearing:
     def inner_ring_weight(self) -> float:
         """Weight of the mass attached to the inner ring, ``m_i g`` [N]."""
         return self.inner_mass * self.gravity
+
+
+@lru_cache(maxsize=64)
+def _load_distribution(bearing: Bearing, load: float) -> LoadDistribution:
+    """
+    Solve the load distribution once per bearing and load (cached).
+
+    The simulator sets its operating point at every change of a drifting speed and the
+    estimator tabulates every speed node, each asking for the same load's distribution
+    (a simulated 3% drift spent half its time solving it again).
+    """
+    return bearing._solve_load_distribution(load)
