@@ -159,7 +159,9 @@ def test_estimator_fed_by_a_test_publisher(node, ros_env):
         # a width once per 0.25 s block of stream, a few in all)
         assert spin_until(node, lambda: accel.get_subscription_count() > 0
                           and joints.get_subscription_count() > 0
-                          and width_sub.get_publisher_count() > 0, 20)
+                          and width_sub.get_publisher_count() > 0, 20), \
+            (f'not matched in 20 s: accel {accel.get_subscription_count()}, joint_states '
+             f'{joints.get_subscription_count()}, spall/width {width_sub.get_publisher_count()}')
         base = 1_000_000_000_000
         for frame in sim.frames(2048, 60):  # 2.4 s of stream, sent faster than real time
             t_ns = base + int(round(frame.t0 * 1e9))
@@ -171,14 +173,15 @@ def test_estimator_fed_by_a_test_publisher(node, ros_env):
                                         frame.sample_rate, frame.seq))
             node.executor_.spin_once(timeout_sec=0.005)
         assert spin_until(node, lambda: widths and 'spall_estimator: Spall estimate' in diag,
-                          10)
+                          10), f'in 10 s: {len(widths)} widths, statuses {sorted(diag)}'
         # the stream stops: the input status turns STALE within a few seconds
         assert spin_until(node, lambda: diag['spall_estimator: Input stream'].level
-                          == DiagnosticStatus.STALE, 8)
+                          == DiagnosticStatus.STALE, 8), \
+            f"input stream still {diag['spall_estimator: Input stream']} after 8 s"
     finally:
         code, log = stop(est)
     assert code == 0, log
-    assert abs(widths[-1] / 3e-3 - 1) < 0.05
+    assert abs(widths[-1] / 3e-3 - 1) < 0.05, widths
     expected = DiagnosticStatus.ERROR if widths[-1] >= 3e-3 else DiagnosticStatus.WARN
     assert diag['spall_estimator: Spall estimate'].level == expected
 
