@@ -23,7 +23,8 @@ from spall_estimator.detection.detector import EventDetector
 from spall_estimator.detection.ensemble import BallPassLine, EnsembleSettings, ImpactTracker
 from spall_estimator.detection.ensemble import DIRECT_PRODUCT, matched_filter, time_ensemble
 from spall_estimator.detection.ensemble import track, track_direct
-from spall_estimator.estimation.estimator import BASIS_ENSEMBLE, BASIS_PASSAGES, FLAG_NOISE
+from spall_estimator.estimation.estimator import BASIS_ENSEMBLE, BASIS_PASSAGES, FLAG_HELD
+from spall_estimator.estimation.estimator import FLAG_NOISE, HOLD_SECONDS
 from spall_estimator.estimation.estimator import SpallEstimator, timing_model
 from spall_estimator.physics.bearing import Bearing
 from spall_estimator.simulation.phenomenological import passage_signal
@@ -238,6 +239,34 @@ def test_ratio_three_on_a_drifting_shaft():
     assert abs(e.width / 2.5e-3 - 1.0) < 0.015
     # the passages of 19.2-20.2 Hz of the 19.2-20.8 Hz the shaft went through
     assert 0.4 * est._tracker.total < e.n_passes < 0.8 * est._tracker.total
+
+
+def test_a_resolved_ensemble_is_held_while_the_next_ones_are_not():
+    # 10 s at an impact-to-noise ratio of 3 (resolved), then 45 s of the same passages at
+    # ratio 1 (never resolved alone): the last resolved width stands, flagged, for
+    # HOLD_SECONDS of stream after it, then the estimate says noise_unresolved
+    good = pheno(2.5e-3, 3.0, seconds=10.0)
+    bad = pheno(2.5e-3, 1.0, seconds=45.0, seed=12)
+    est = SpallEstimator(B, FS, F, window_passes=10_000)
+    last_resolved = None
+    held = []
+    for k, x in enumerate(np.concatenate([good, bad])[i:i + 1024]
+                          for i in range(0, good.size + bad.size - 1023, 1024)):
+        t = k * 1024 / FS
+        est.process(x, t, HZ)
+        if k % 25:
+            continue
+        e = est.estimate()
+        if e.basis == BASIS_ENSEMBLE and FLAG_HELD not in e.flags:
+            last_resolved = (t, e.width)
+        elif FLAG_HELD in e.flags:
+            held.append((t, e.width))
+    assert last_resolved is not None and held
+    assert all(w == last_resolved[1] for _, w in held)
+    assert abs(last_resolved[1] / 2.5e-3 - 1.0) < 0.05
+    assert max(t for t, _ in held) - last_resolved[0] <= HOLD_SECONDS + 0.6
+    end = est.estimate()
+    assert FLAG_NOISE in end.flags and math.isnan(end.width)
 
 
 def test_ratio_one_is_flagged_not_guessed():

@@ -133,6 +133,23 @@ def settle_for_width(feed, than=0, seconds=15.0):
         feed.spin(0.1)
 
 
+def good_until_width(feed, frames=40, tries=4):
+    """
+    Send good frames until the estimator's width arrives (``frames`` at a time).
+
+    A width that goes out before the listener matches the new estimator's publisher is
+    lost (volatile), and the first test's burst gives only three or four: twice, in runs
+    of the whole suite, none arrived in 16 s after 40 frames (not reproduced alone in 11
+    runs; a publisher of the previous test's estimator still known to discovery would
+    satisfy the fixture's wait, a suspicion, not proven).
+    """
+    for _ in range(tries):
+        feed.good(frames)
+        settle_for_width(feed, seconds=5.0)
+        if feed.widths:
+            return
+
+
 def test_every_kind_of_bad_frame_is_dropped_and_counted(feed):
     feed.good(60)
     settle_for_width(feed)
@@ -227,8 +244,7 @@ def test_bad_speed_is_reported_and_recovered(feed, hz, joint, flag):
 
 
 def test_stamps_backwards_and_no_speed_at_all(feed):
-    feed.good(40)
-    settle_for_width(feed)
+    good_until_width(feed)
     assert feed.widths
     # stamps jump back by a second while seq goes on: the stream restarts, nothing breaks
     back = next(feed.frames)

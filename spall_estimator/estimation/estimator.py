@@ -85,6 +85,11 @@ FLAG_SCATTER = 'timing_scattered'
 #: another event for D (behind a mount in noise, the passages the ring the de-stress
 #: excites); the estimate is the ensemble's where it averages SWITCH_PASSAGES passages
 FLAG_DISAGREE = 'ensemble_disagrees'
+#: the width is the last resolved ensemble's, at most HOLD_SECONDS of stream old: the
+#: newest ensemble (timed again every ENSEMBLE_EVERY passages) did not resolve its events.
+#: On a marginal stream the ensemble resolves in some timings and not in others; without
+#: the hold the estimate flipped between a width and ``noise_unresolved``
+FLAG_HELD = 'ensemble_held'
 
 #: what an estimate rests on: the median of single passages, or the ensemble of aligned
 #: passages (where single passages drown in noise)
@@ -171,6 +176,9 @@ DISAGREE_SHARE = 0.1
 #: in the 2 s chain grid ensembles of 56-239 passages behind a gear mount at 25.6 kHz
 #: read 14-49% wide where the passages were within 7% (BENCHMARKS.md)
 SWITCH_PASSAGES = 256
+#: a resolved ensemble's estimate stands for this long [s] where the next ones do not
+#: resolve (FLAG_HELD), at the same load and method (a width is the spall's at any speed)
+HOLD_SECONDS = 30.0
 #: the ensemble checks the single passages while their median impact is under this many
 #: noise stds [1]
 CROSS_SNR = 8.0
@@ -555,6 +563,8 @@ class SpallEstimator:
         self._ens: tuple[tuple, EnsembleTiming | None, float, float] = \
             ((), None, math.nan, math.nan)
         self._ens_hz = math.nan                 # mean speed of the ensemble's passages [Hz]
+        # (stream time, load and method revision, estimate) of the last resolved ensemble
+        self._held: tuple[float, int, Estimate] | None = None
         self._ens_depth: tuple[int, float] = (-1, math.nan)   # (tracker total, depth)
         # (window state, then what _window_stats gives; the median impact peak alone)
         self._stats: tuple = ((),)
@@ -812,14 +822,21 @@ class SpallEstimator:
             return self._ensemble_estimate(check, flags, chain)
         periodic = line >= LINE_DB
         if ens is not None and ens.resolved and periodic:
-            return self._ensemble_estimate(ens, flags, chain)
+            result = self._ensemble_estimate(ens, flags, chain)
+            if FLAG_UNRESOLVED not in result.flags:
+                self._held = (self._stream_end, self._changes, result)
+            return result
         # a line far smaller than a spall's unloading is a smooth load variation at the
         # ball-pass frequency (a healthy bearing's varying compliance), not hidden impacts
         strong = chain['line_amplitude'] >= LINE_MIN_SHARE * self._destress_scale()
         if ens is not None and ens.count >= self._tracker.settings.min_passages and periodic \
                 and strong:
             # impacts repeat at the ball-pass period, but even the ensemble of many
-            # passages cannot time their events: no width
+            # passages cannot time their events: no width, or the last that could
+            held = self._held_estimate()
+            if held is not None:
+                return replace(held, flags=tuple(sorted(set(held.flags) | {FLAG_HELD})),
+                               snr=chain['snr'], line_db=line, line_amplitude=amplitude)
             flags.add(FLAG_NOISE)
             flags.discard(FLAG_LOW_DETECTION)
             return Estimate(math.nan, (math.nan, math.nan), math.nan, ens.count,
@@ -834,6 +851,15 @@ class SpallEstimator:
                     flags.add(flag)
         return Estimate(med, (lo, hi), tti, len(widths), self.n_rejected, self.method,
                         tuple(sorted(flags)), self._impact_peak(), **chain)
+
+    def _held_estimate(self) -> Estimate | None:
+        """Give the last resolved ensemble's estimate while it may stand (HOLD_SECONDS)."""
+        if self._held is None:
+            return None
+        at, changes, est = self._held
+        if changes != self._changes or not self._stream_end - at <= HOLD_SECONDS:
+            return None
+        return est
 
     def _tracking(self, shaft_hz: float) -> bool:
         """Whether the tracker is needed now: recent single passages are too few [bool]."""
