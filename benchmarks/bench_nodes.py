@@ -121,7 +121,8 @@ def main() -> None:
           f'{int(np.sum(np.diff(seqs) != 1))}')
     print(f"estimator: dropped frames (seq gaps) {stream.get('Dropped frames (seq gaps)')}, "
           f"frames {stream.get('Frames received')}, width {estimate.get('Spall width (mm)')} "
-          f"mm from {estimate.get('Passages')} passages")
+          f"mm from {estimate.get('Passages')} passages, basis {estimate.get('Estimate basis')}, "
+          f"flags [{estimate.get('Flags')}]")
     print(f'latency stamp-of-last-sample to receipt: median {np.median(lat):.2f} ms, '
           f'p99 {np.percentile(lat, 99):.2f} ms, max {lat.max():.2f} ms')
     print(f'CPU share of one core: simulator {100 * cpu[sim.pid]:.1f}%, estimator '

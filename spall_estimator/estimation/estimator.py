@@ -86,9 +86,11 @@ FLAG_SCATTER = 'timing_scattered'
 #: excites); the estimate is the ensemble's where it averages SWITCH_PASSAGES passages
 FLAG_DISAGREE = 'ensemble_disagrees'
 #: the width is the last resolved ensemble's, at most HOLD_SECONDS of stream old: the
-#: newest ensemble (timed again every ENSEMBLE_EVERY passages) did not resolve its events.
-#: On a marginal stream the ensemble resolves in some timings and not in others; without
-#: the hold the estimate flipped between a width and ``noise_unresolved``
+#: newest ensemble (timed again every ENSEMBLE_EVERY passages) did not resolve its events
+#: and the single passages are too few to trust. On a marginal stream the ensemble
+#: resolves in some timings and not in others; without the hold the estimate flipped
+#: between a width and ``noise_unresolved`` (or the few passages' width, flagged
+#: ``low_detection_rate``: on Table 1 in noise they time a later, deeper impact, +19%)
 FLAG_HELD = 'ensemble_held'
 
 #: what an estimate rests on: the median of single passages, or the ensemble of aligned
@@ -826,17 +828,19 @@ class SpallEstimator:
             if FLAG_UNRESOLVED not in result.flags:
                 self._held = (self._stream_end, self._changes, result)
             return result
+        held = self._held_estimate() if not trusted else None
+        if held is not None:
+            # single passages too few to trust, the newest ensemble not resolved: the last
+            # one that was stands (else noise_unresolved, or the few passages, flagged)
+            return replace(held, flags=tuple(sorted(set(held.flags) | {FLAG_HELD})),
+                           snr=chain['snr'], line_db=line, line_amplitude=amplitude)
         # a line far smaller than a spall's unloading is a smooth load variation at the
         # ball-pass frequency (a healthy bearing's varying compliance), not hidden impacts
         strong = chain['line_amplitude'] >= LINE_MIN_SHARE * self._destress_scale()
         if ens is not None and ens.count >= self._tracker.settings.min_passages and periodic \
                 and strong:
             # impacts repeat at the ball-pass period, but even the ensemble of many
-            # passages cannot time their events: no width, or the last that could
-            held = self._held_estimate()
-            if held is not None:
-                return replace(held, flags=tuple(sorted(set(held.flags) | {FLAG_HELD})),
-                               snr=chain['snr'], line_db=line, line_amplitude=amplitude)
+            # passages cannot time their events: no width
             flags.add(FLAG_NOISE)
             flags.discard(FLAG_LOW_DETECTION)
             return Estimate(math.nan, (math.nan, math.nan), math.nan, ens.count,
