@@ -348,14 +348,13 @@ def _node_speed(node: int) -> float:
     return SPEED_NODE_ORIGIN * 2.0 ** (node / SPEED_NODES_PER_OCTAVE)
 
 
-@lru_cache(maxsize=MODELS_KEPT)
 def timing_model(bearing: Bearing, shaft_hz: float, radial_load: float,
                  method: str = DEFAULT_METHOD) -> TimingModel:
     """
-    Tabulate the forward model of an operating point (cached).
+    Tabulate the forward model of an operating point.
 
-    The table is the node tables' (:data:`SPEED_NODES_PER_OCTAVE`) interpolated to the
-    speed, the node's own at a node.
+    The table is the node tables' (:data:`SPEED_NODES_PER_OCTAVE`, cached) interpolated to
+    the speed, the node's own at a node (0.24 ms; :class:`SpallEstimator` keeps its own).
 
     :param bearing: the bearing.
     :param shaft_hz: shaft speed [Hz], positive.
