@@ -19,6 +19,7 @@ import math
 import numpy as np
 from numpy.testing import assert_allclose
 import pytest
+from spall_estimator.detection import ensemble as ensemble_module
 from spall_estimator.detection.detector import EventDetector
 from spall_estimator.detection.ensemble import BallPassLine, EnsembleSettings, ImpactTracker
 from spall_estimator.detection.ensemble import DIRECT_PRODUCT, matched_filter, time_ensemble
@@ -111,6 +112,54 @@ def test_ensemble_aligned_on_a_bounce_times_the_weaker_first_impact():
     assert t.resolved
     assert_allclose(t.tti_ad, 400e-6, rtol=0.01)
     assert_allclose(t.impact, 3.0, rtol=0.1)
+
+
+#: an impact three samples wide (as the DAQ's anti-aliasing leaves it)
+SHAPE = np.array([0.5, 1.0, 0.5])
+
+
+def wandering_bounce_passages(seed, jitter):
+    """
+    Passages aligned on a later impact whose delay after D wanders (the tracker's view).
+
+    A 1 ms flight (a de-stress of 5 m/s^2, a three-sample D of 8 m/s^2), then 0.6 ms later a
+    deeper impact (12 m/s^2) whose delay after D scales with a speed spread over +/-5% and
+    wanders by up to ``jitter`` samples more; noise std 4 m/s^2; 400 passages, each cut
+    around its deeper impact. Returns the passages and the alignment column.
+    """
+    rng = np.random.default_rng(seed)
+    n, pre, post = 400, int(2.6e-3 * FS) + 80, 48
+    tti = 1e-3 * FS
+    width = 0.35 * tti
+    t = np.arange(pre + post, dtype=np.float64)
+    segs = rng.normal(0.0, 4.0, (n, pre + post))
+    for row in segs:
+        delay = int(round(0.6e-3 * FS / rng.uniform(0.95, 1.05)))
+        delay += int(rng.integers(-jitter, jitter + 1))
+        d = pre - delay
+        row += 5.0 * np.exp(-0.5 * ((t - (d - tti)) / width) ** 2)
+        row[d - 1:d + 2] -= 8.0 * SHAPE
+        row[pre - 1:pre + 2] -= 12.0 * SHAPE
+    return segs, pre
+
+
+@pytest.mark.parametrize('seed', [0, 1, 2])
+def test_ensemble_realigned_on_the_first_impact_where_a_later_one_wanders(seed, monkeypatch):
+    # the general model's passages at 10 rps under a 3% drift (3-4.5 mm): the tracker aligns
+    # on an impact 0.6-0.9 ms after D and 1.5 times as deep, whose delay follows the speed
+    # and the ball's bounce: D, smeared in the average, falls under the share of the
+    # deepest it needs and the later impact was timed (+18% in width, unflagged). Realigned
+    # on D, the flight is timed to within a sample
+    segs, pre = wandering_bounce_passages(seed, jitter=1)
+    det = detector()
+    args = (segs, pre, FS, det.time_events, (50e-6, 2.4e-3), det.spike_kernel, 0.35)
+    t = time_ensemble(*args, noise=4.0)
+    assert t.resolved
+    assert abs(t.tti_ad - 1e-3) < 1.0 / FS
+    # without the realignment the smeared D is passed over for the later impact
+    monkeypatch.setattr(ensemble_module, 'REALIGN_TRIES', 0)
+    blind = time_ensemble(*args, noise=4.0)
+    assert blind.tti_ad > 1.4e-3
 
 
 def test_ensemble_of_noise_alone_is_not_resolved():

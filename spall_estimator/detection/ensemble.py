@@ -682,6 +682,118 @@ def _first_impact(y: npt.NDArray[np.float64], z: npt.NDArray[np.float64], lo: in
     return k if k >= 0 else lo + int(np.argmin(seg))
 
 
+#: where the tracker aligned the passages on an impact after D, an earlier impact of their
+#: average tried for D must be at least this share of the deepest [1] ...
+EARLIER_SHARE = 0.1
+#: ... and this many times the floor D must pass (five of the average's noise stds): an
+#: impact the wandering alignment smeared, not a ripple a realignment would sharpen [1]
+EARLIER_FLOORS = 2.0
+#: earlier impacts tried, earliest first [1]
+REALIGN_TRIES = 4
+#: each passage may move this far when realigned on an earlier impact [samples]
+REALIGN_REACH = 3
+#: half the span of the average around that impact matched in each passage [samples]
+REALIGN_HALF = 3
+
+
+def _best_shifts(x: npt.NDArray[np.float64], tmpl: npt.NDArray[np.float64], lo: int,
+                 reach: int) -> npt.NDArray[np.int64]:
+    """Give each row's shift within ``reach`` that best matches ``tmpl`` at ``x[:, lo:]``."""
+    m = tmpl.size
+    vals = np.stack([x[:, lo + s:lo + s + m] @ tmpl for s in range(-reach, reach + 1)])
+    return np.argmax(vals, axis=0) - reach
+
+
+def _shifted(x: npt.NDArray[np.float64], shifts: npt.NDArray[np.int64]
+             ) -> npt.NDArray[np.float64]:
+    """Give the rows of ``x`` moved left by ``shifts`` samples (the ends repeat the edge)."""
+    m = x.shape[1]
+    out = np.empty_like(x)
+    # (a few distinct shifts: one slice copy each, not an index per element)
+    for s in np.unique(shifts).tolist():
+        rows = shifts == s
+        part = x[rows]
+        if s > 0:
+            part = np.concatenate([part[:, s:], np.repeat(part[:, -1:], s, axis=1)], axis=1)
+        elif s < 0:
+            part = np.concatenate([np.repeat(part[:, :1], -s, axis=1), part[:, :m + s]],
+                                  axis=1)
+        out[rows] = part
+    return out
+
+
+def _shifted_mean(x: npt.NDArray[np.float64], shifts: npt.NDArray[np.int64], reach: int
+                  ) -> npt.NDArray[np.float64]:
+    """Give the mean of :func:`_shifted` rows (``|shifts| <= reach``), without making them."""
+    groups = (shifts[None, :] == np.arange(-reach, reach + 1)[:, None]).astype(np.float64)
+    sums = groups @ x
+    return _shifted(sums, np.arange(-reach, reach + 1)).sum(axis=0) / x.shape[0]
+
+
+def _realigned(x: npt.NDArray[np.float64], mean: npt.NDArray[np.float64],
+               z: npt.NDArray[np.float64], k: int, nulls: npt.NDArray[np.float64] | None,
+               window: tuple[int, int], floor: float, kern: npt.NDArray[np.float64],
+               fraction: float, null_factor: float
+               ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64] | None] | None:
+    """
+    Realign the passages on the first impact where the tracker aligned them on a later one.
+
+    The tracker aligns each passage on its best match, often an impact after D and
+    deeper than D (in the general model at 10 rps one 0.6-0.9 ms after D, 1.5 times as
+    deep), whose delay after D wanders from passage to passage: it follows the speed (on a
+    drifting shaft the average takes passages within 5% of it) and the ball's bounce. D,
+    smeared in the average, then falls under the share of the deepest it needs and the
+    later impact is timed (+18% in width). Each earlier impact of the average (its spike
+    at least EARLIER_SHARE of the deepest and EARLIER_FLOORS floors deep), earliest first,
+    is tried: every passage moves by at most REALIGN_REACH samples onto its best match to
+    the average around that impact. The realignment is taken where that impact is then
+    the average's first and deepest, and ``null_factor`` times as deep as the spike the
+    passages' counterparts without an impact (``nulls``) average to when moved the same
+    way (a realignment sharpens noise into a spike of its own); those move with the
+    passages, so that the ensemble's later test against them compares like with like.
+
+    :param x: passages ``(count, samples)`` [m/s^2].
+    :param mean: their average [m/s^2].
+    :param z: the average through the detector's spike filter ``kern`` [m/s^2].
+    :param k: the first impact found in it (the column D is taken at).
+    :param nulls: the passages' counterparts without an impact, or None (not tested).
+    :param window: columns ``(lo, hi)`` searched for D.
+    :param floor: depth D must pass [m/s^2].
+    :param kern: the detector's spike filter.
+    :param fraction: share of the deepest spike the first impact must reach [1].
+    :param null_factor: see ``EnsembleSettings.null_factor`` [1].
+    :returns: the passages and their counterparts realigned, or None (left as they are).
+    """
+    lo_d, hi_d = window
+    need = max(EARLIER_SHARE * float(-z[lo_d:hi_d].min()), EARLIER_FLOORS * floor)
+    h, r = REALIGN_HALF, REALIGN_REACH
+    tries = 0
+    for j in range(max(lo_d, h + r + 2), k - 1):
+        if not (-z[j] >= need and z[j] <= z[j - 1] and z[j] < z[j + 1]
+                and mean[j] < mean[j - 2]):
+            continue
+        tries += 1
+        if tries > REALIGN_TRIES:
+            break
+        tmpl = mean[j - h:j + h + 1] - mean[j - h:j + h + 1].mean()
+        shifts = _best_shifts(x, tmpl, j - h, r)
+        m2 = _shifted_mean(x, shifts, r)
+        z2 = correlate1d(m2, kern, mode='constant')
+        k2 = _first_impact(m2, z2, lo_d, hi_d, fraction, floor)
+        if abs(k2 - j) > 1 or float(z2[k2]) > float(z2[lo_d:hi_d].min()):
+            continue
+        n2 = nulls
+        if nulls is not None and nulls.ndim == 2 and nulls.shape[0] and \
+                nulls.shape[1] == x.shape[1]:
+            null_shifts = _best_shifts(nulls, tmpl, j - h, r)
+            depth = float(-_shifted_mean(nulls, null_shifts, r)[j - h:j + h + 1].min())
+            if float(-m2[k2]) < null_factor * max(depth, 0.0):
+                continue
+            n2 = _shifted(nulls, null_shifts)
+        return _shifted(x, shifts), n2
+    return None
+
+
 def time_ensemble(segs: npt.ArrayLike, pre: int, fs: float,
                   timer: Callable[..., tuple], window: tuple[float, float],
                   spike: npt.ArrayLike, impact_fraction: float,
@@ -692,6 +804,9 @@ def time_ensemble(segs: npt.ArrayLike, pre: int, fs: float,
                   ) -> EnsembleTiming:
     """
     Time A and D on the average of aligned passages, with a bootstrap over them.
+
+    Passages the tracker aligned on an impact after D are first realigned on D where
+    the average shows it (see :func:`_realigned`).
 
     :param segs: passages ``(count, samples)``, each with its impact at column ``pre``
         [m/s^2].
@@ -725,22 +840,35 @@ def time_ensemble(segs: npt.ArrayLike, pre: int, fs: float,
     if x.ndim != 2 or x.shape[0] == 0:
         raise ValueError('time_ensemble needs a non-empty (count, samples) array')
     n = x.shape[0]
-    mean = x.mean(axis=0)
     rng = np.random.default_rng(seed)
     # each resample's counts of n draws with replacement (a multinomial of n equal cells;
     # numpy's multinomial draw took 7 ms for 100 resamples of 1000 passages, this 1.5 ms)
     draws = rng.integers(0, n, size=(s.bootstrap, n)) + n * np.arange(s.bootstrap)[:, None]
     counts = np.bincount(draws.ravel(), minlength=s.bootstrap * n).reshape(s.bootstrap, n)
-    boot = counts @ x / n
     kern = np.asarray(spike, dtype=np.float64)
-    z = correlate1d(mean, kern, mode='constant')
-    zb = correlate1d(boot, kern, axis=1, mode='constant')
-    # D: the first impact near the alignment (which the matched filter puts on the
-    # passage's best match, often a deeper bounce), deeper than five of the average's
-    # noise stds (the bootstrap's spread of its spike-filtered samples)
-    floor = 5.0 * float(np.median(np.std(zb, axis=0)))
     lo_d, hi_d = pre - int(math.ceil(BOUNCE_SECONDS * fs)) - 8, pre + 4
-    k = _first_impact(mean, z, lo_d, hi_d, impact_fraction, floor)
+
+    def first(x: npt.NDArray[np.float64]) -> tuple:
+        # D: the first impact near the alignment (which the matched filter puts on the
+        # passage's best match, often a deeper bounce), deeper than five of the average's
+        # noise stds (the bootstrap's spread of its spike-filtered samples)
+        mean = x.mean(axis=0)
+        boot = counts @ x / n
+        z = correlate1d(mean, kern, mode='constant')
+        zb = correlate1d(boot, kern, axis=1, mode='constant')
+        floor = 5.0 * float(np.median(np.std(zb, axis=0)))
+        return mean, boot, z, zb, floor, _first_impact(mean, z, lo_d, hi_d, impact_fraction,
+                                                       floor)
+
+    mean, boot, z, zb, floor, k = first(x)
+    if nulls is not None:
+        nulls = np.asarray(nulls, dtype=np.float64)
+    # where the tracker aligned the passages on an impact after D: realigned on D
+    moved = _realigned(x, mean, z, k, nulls, (lo_d, hi_d), floor, kern, impact_fraction,
+                       s.null_factor)
+    if moved is not None:
+        x, nulls = moved
+        mean, boot, z, zb, floor, k = first(x)
     t_d, v_d, sharpness, t_a, v_a, where, top = timer(mean, k, *window)
     j = int(round(t_a))
     smb = _smoothed(boot)
