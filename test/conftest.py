@@ -21,6 +21,7 @@ participant a test starts (in process or as a subprocess) uses
 own, so no traffic leaves the host and parallel runs do not see each other.
 """
 
+import itertools
 import os
 from pathlib import Path
 import subprocess
@@ -41,6 +42,20 @@ def executable(name: str) -> Path:
     if not path.is_file():
         pytest.fail(f'{name} is not installed at {path}: run scripts/setup.sh')
     return path
+
+
+_NAMESPACES = itertools.count()
+
+
+def fresh_namespace() -> str:
+    """
+    Give a ROS namespace no other test of this run uses.
+
+    A node started in it matches only this test's endpoints: the previous test's estimator,
+    still known to discovery while it stops, can neither satisfy a wait for a publisher
+    nor put its statuses into this test's diagnostics.
+    """
+    return f'/t{os.getpid()}_{next(_NAMESPACES)}'
 
 
 @pytest.fixture

@@ -19,7 +19,7 @@ import signal
 import subprocess
 import time
 
-from conftest import executable, REPO, spin_until
+from conftest import executable, fresh_namespace, REPO, spin_until
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 import numpy as np
 from numpy.testing import assert_allclose
@@ -147,13 +147,16 @@ def test_noisy_stream_gets_an_estimate_within_ten_seconds(node, ros_env):
 def test_estimator_fed_by_a_test_publisher(node, ros_env):
     bearing = Bearing()
     sim = BearingSimulator(bearing, 3e-3, 25.0, bearing.inner_ring_weight)
-    accel = node.create_publisher(Float64MultiArray, 'accel', QOS)
-    joints = node.create_publisher(JointState, 'joint_states', 10)
+    # in a namespace of its own: no other test's estimator matches these topics
+    ns = fresh_namespace()
+    accel = node.create_publisher(Float64MultiArray, f'{ns}/accel', QOS)
+    joints = node.create_publisher(JointState, f'{ns}/joint_states', 10)
     widths = []
-    width_sub = node.create_subscription(Float64, 'spall/width',
+    width_sub = node.create_subscription(Float64, f'{ns}/spall/width',
                                          lambda m: widths.append(m.data), 10)
     diag = diagnostics_listener(node)
-    est = start('estimator', ros_env)
+    est = start('estimator', ros_env, '-r', f'__ns:={ns}')
+    status = ns.strip('/') + '/spall_estimator: '
     try:
         # every topic matched first: what goes out before its match is lost (a burst gives
         # a width once per 0.25 s block of stream, a few in all)
@@ -172,18 +175,18 @@ def test_estimator_fed_by_a_test_publisher(node, ros_env):
             accel.publish(frame_message(frame.samples, *divmod(t_ns, 1_000_000_000),
                                         frame.sample_rate, frame.seq))
             node.executor_.spin_once(timeout_sec=0.005)
-        assert spin_until(node, lambda: widths and 'spall_estimator: Spall estimate' in diag,
+        assert spin_until(node, lambda: widths and status + 'Spall estimate' in diag,
                           10), f'in 10 s: {len(widths)} widths, statuses {sorted(diag)}'
         # the stream stops: the input status turns STALE within a few seconds
-        assert spin_until(node, lambda: diag['spall_estimator: Input stream'].level
+        assert spin_until(node, lambda: diag[status + 'Input stream'].level
                           == DiagnosticStatus.STALE, 8), \
-            f"input stream still {diag['spall_estimator: Input stream']} after 8 s"
+            f"input stream still {diag[status + 'Input stream']} after 8 s"
     finally:
         code, log = stop(est)
     assert code == 0, log
     assert abs(widths[-1] / 3e-3 - 1) < 0.05, widths
     expected = DiagnosticStatus.ERROR if widths[-1] >= 3e-3 else DiagnosticStatus.WARN
-    assert diag['spall_estimator: Spall estimate'].level == expected
+    assert diag[status + 'Spall estimate'].level == expected
 
 
 def _call(node, client, request, tries=4, seconds=5.0):

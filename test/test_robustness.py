@@ -19,7 +19,7 @@ import signal
 import subprocess
 import time
 
-from conftest import executable, REPO
+from conftest import executable, fresh_namespace, REPO
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 import pytest
 from rclpy.qos import QoSProfile, ReliabilityPolicy
@@ -36,22 +36,29 @@ BASE_NS = 2_000_000_000_000
 
 
 class Feed:
-    """A test publisher of frames and joint states, stamped in stream time."""
+    """
+    A test publisher of frames and joint states, stamped in stream time.
 
-    def __init__(self, node):
+    Its topics are in the namespace ``ns`` (the estimator under test is started there);
+    the statuses it keeps are that estimator's, named without the namespace.
+    """
+
+    def __init__(self, node, ns):
         self.node = node
-        self.accel = node.create_publisher(Float64MultiArray, 'accel', QOS)
-        self.joints = node.create_publisher(JointState, 'joint_states', 50)
+        self.accel = node.create_publisher(Float64MultiArray, f'{ns}/accel', QOS)
+        self.joints = node.create_publisher(JointState, f'{ns}/joint_states', 50)
         self.sim = BearingSimulator(B, 2e-3, 20.0, B.inner_ring_weight)
         self.seq = 0
         self.widths = []
         self.diag = {}
-        self.width_sub = node.create_subscription(Float64, 'spall/width',
+        self.width_sub = node.create_subscription(Float64, f'{ns}/spall/width',
                                                   lambda m: self.widths.append(m.data), 50)
+        prefix = ns.strip('/') + '/'
 
         def on_diag(msg):
             for st in msg.status:
-                self.diag[st.name] = st
+                if st.name.startswith(prefix):
+                    self.diag[st.name[len(prefix):]] = st
         node.create_subscription(DiagnosticArray, '/diagnostics', on_diag, 10)
 
     def spin(self, seconds=0.0):
@@ -93,10 +100,12 @@ class Feed:
 
 @pytest.fixture
 def feed(ros_env, node):
+    ns = fresh_namespace()
     proc = subprocess.Popen([str(executable('estimator')), '--ros-args', '--params-file',
-                             str(REPO / 'config' / 'table1.yaml')], env=ros_env,
-                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-    f = Feed(node)
+                             str(REPO / 'config' / 'table1.yaml'), '-r', f'__ns:={ns}'],
+                            env=ros_env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                            text=True)
+    f = Feed(node, ns)
     f.frames = f.sim.frames(1024)
     end = time.monotonic() + 30
     # both topics matched before the first message (a joint state sent before its
