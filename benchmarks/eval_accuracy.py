@@ -32,7 +32,9 @@ applied to the cached model signal at the output rate (the simulator applies the
 4x cell rate, before the anti-aliasing; the same filters), gear and shaft tones, cage
 slip and speed drift (simulated anew); noise 10% of the impact as above. ``--source
 pheno`` uses the phenomenological generator (known A and D, no dynamics) instead of the
-general model, at 20 rps with widths 1-4.5 mm: a source the equaliser was not tuned on.
+general model, at 20 rps with widths 1-4.5 mm: a source the equaliser was not tuned on
+(its speed drift is a random walk held 0.5 s at a time, each step's passages at their own
+period and A-to-D time: :func:`pheno_drifting`).
 
 The warming grid (issue 12, a mount that changes with temperature): ``--warming --seconds
 10`` runs the grid through a 5 kHz and an 8 kHz mount whose frequencies drift by
@@ -130,8 +132,56 @@ def chain_signal(width, mass, hz, seconds, cache, fs, chain):
     return x, speeds, flat
 
 
+#: the phenomenological source's speed drift: one speed per this much stream [s]
+PHENO_DRIFT_STEP = 0.5
+#: ... drifting with this correlation time, as the simulator's drift_seconds [s]
+PHENO_DRIFT_SECONDS = 1.0
+
+
+def pheno_drifting(width, mass, hz, seconds, fs, chain):
+    """
+    Return a phenomenological run on a drifting shaft, its frames' speeds, its flat signal.
+
+    The speed is held for PHENO_DRIFT_STEP at a time and drifts between the steps as a
+    first-order random process of relative std ``chain['drift']`` and correlation time
+    PHENO_DRIFT_SECONDS; each step's passages have that speed's ball-pass period and A-to-D
+    time (the timing model's, as the grid's), the train carried on from step to step (the
+    passage that straddles a step loses its impact).
+    """
+    bearing = Bearing(inner_mass=mass)
+    load = mass * bearing.gravity
+    modes = tuple(m for m in chain.get('modes', ()) if m.frequency < 2.0 * fs)
+    rng = np.random.default_rng([int(width * 1e6), int(mass), int(hz), 0xD])
+    steps = int(np.ceil(seconds / PHENO_DRIFT_STEP))
+    keep = np.exp(-PHENO_DRIFT_STEP / PHENO_DRIFT_SECONDS)
+    u = [float(rng.normal())]
+    for _ in range(steps - 1):
+        u.append(keep * u[-1] + np.sqrt(1.0 - keep ** 2) * float(rng.normal()))
+    xs, flats, step_hz = [], [], []
+    first = 2e-3
+    for k, v in enumerate(u):
+        h = hz * (1.0 + chain['drift'] * v)
+        tm = timing_model(bearing, h, load)
+        tad = float(np.interp(width, tm.widths, tm.tti_ad))
+        period = 1.0 / bearing.ball_pass_frequency_outer(h)
+        opts = dict(slip=chain.get('slip', 0.0), seed=int(width * 1e6) + k, first=first)
+        x, t_a = passage_signal(fs, PHENO_DRIFT_STEP, period, tad, modes=modes, **opts)
+        flat, _ = passage_signal(fs, PHENO_DRIFT_STEP, period, tad, **opts)
+        xs.append(x)
+        flats.append(flat)
+        step_hz.append(h)
+        first = (t_a[-1] if t_a else first) + period - PHENO_DRIFT_STEP
+    n = int(round(seconds * fs))
+    x = with_tones(np.concatenate(xs)[:n], fs, hz, chain)
+    speeds = [step_hz[min(int(k / fs / PHENO_DRIFT_STEP), steps - 1)]
+              for k in range(0, n - 1023, 1024)]
+    return x, speeds, np.concatenate(flats)[:n]
+
+
 def pheno_signal(width, mass, hz, seconds, fs, chain):
     """Return the phenomenological signal of one run (known A-to-D time, the chain's modes)."""
+    if chain.get('drift', 0.0):
+        return pheno_drifting(width, mass, hz, seconds, fs, chain)
     bearing = Bearing(inner_mass=mass)
     tm = timing_model(bearing, hz, mass * bearing.gravity)
     tad = float(np.interp(width, tm.widths, tm.tti_ad))
