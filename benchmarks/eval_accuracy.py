@@ -164,7 +164,7 @@ def pheno_drifting(width, mass, hz, seconds, fs, chain):
         tm = timing_model(bearing, h, load)
         tad = float(np.interp(width, tm.widths, tm.tti_ad))
         period = 1.0 / bearing.ball_pass_frequency_outer(h)
-        opts = dict(slip=chain.get('slip', 0.0), seed=int(width * 1e6) + k, first=first)
+        opts = {'slip': chain.get('slip', 0.0), 'seed': int(width * 1e6) + k, 'first': first}
         x, t_a = passage_signal(fs, PHENO_DRIFT_STEP, period, tad, modes=modes, **opts)
         flat, _ = passage_signal(fs, PHENO_DRIFT_STEP, period, tad, **opts)
         xs.append(x)
