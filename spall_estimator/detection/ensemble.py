@@ -767,13 +767,11 @@ def _realigned(x: npt.NDArray[np.float64], mean: npt.NDArray[np.float64],
     lo_d, hi_d = window
     need = max(EARLIER_SHARE * float(-z[lo_d:hi_d].min()), EARLIER_FLOORS * floor)
     h, r = REALIGN_HALF, REALIGN_REACH
-    tries = 0
-    for j in range(max(lo_d, h + r + 2), k - 1):
-        if not (-z[j] >= need and z[j] <= z[j - 1] and z[j] < z[j + 1]
-                and mean[j] < mean[j - 2]):
-            continue
-        tries += 1
-        if tries > REALIGN_TRIES:
+    j = max(lo_d, h + r + 2) - 1
+    for _ in range(REALIGN_TRIES):
+        # the next spike into which the acceleration falls, as D is found
+        j = kernels.first_spike(mean, z, j + 1, k - 1, need)
+        if j < 0:
             break
         tmpl = mean[j - h:j + h + 1] - mean[j - h:j + h + 1].mean()
         shifts = _best_shifts(x, tmpl, j - h, r)
