@@ -14,6 +14,7 @@
 
 """The two nodes through real topics: end to end, a test publisher, parameters, signals."""
 
+import itertools
 import math
 import signal
 import subprocess
@@ -166,17 +167,24 @@ def test_estimator_fed_by_a_test_publisher(node, ros_env):
             (f'not matched in 20 s: accel {accel.get_subscription_count()}, joint_states '
              f'{joints.get_subscription_count()}, spall/width {width_sub.get_publisher_count()}')
         base = 1_000_000_000_000
-        for frame in sim.frames(2048, 60):  # 2.4 s of stream, sent faster than real time
-            t_ns = base + int(round(frame.t0 * 1e9))
-            js = JointState()
-            js.header.stamp.sec, js.header.stamp.nanosec = divmod(t_ns, 1_000_000_000)
-            js.name, js.velocity = ['shaft'], [2 * math.pi * 25.0]
-            joints.publish(js)
-            accel.publish(frame_message(frame.samples, *divmod(t_ns, 1_000_000_000),
-                                        frame.sample_rate, frame.seq))
-            node.executor_.spin_once(timeout_sec=0.005)
-        assert spin_until(node, lambda: widths and status + 'Spall estimate' in diag,
-                          10), f'in 10 s: {len(widths)} widths, statuses {sorted(diag)}'
+        frames = sim.frames(2048, 180)
+        # 2.4 s of stream at a time, sent faster than real time, until a width arrives:
+        # the widths of a burst can all go out before the estimator's publisher has
+        # matched this listener (discovery is not mutual at once), and are then lost
+        for _ in range(3):
+            for frame in itertools.islice(frames, 60):
+                t_ns = base + int(round(frame.t0 * 1e9))
+                js = JointState()
+                js.header.stamp.sec, js.header.stamp.nanosec = divmod(t_ns, 1_000_000_000)
+                js.name, js.velocity = ['shaft'], [2 * math.pi * 25.0]
+                joints.publish(js)
+                accel.publish(frame_message(frame.samples, *divmod(t_ns, 1_000_000_000),
+                                            frame.sample_rate, frame.seq))
+                node.executor_.spin_once(timeout_sec=0.005)
+            if spin_until(node, lambda: widths and status + 'Spall estimate' in diag, 10):
+                break
+        assert widths and status + 'Spall estimate' in diag, \
+            f'in 30 s: {len(widths)} widths, statuses {sorted(diag)}'
         # the stream stops: the input status turns STALE within a few seconds
         assert spin_until(node, lambda: diag[status + 'Input stream'].level
                           == DiagnosticStatus.STALE, 8), \

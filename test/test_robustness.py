@@ -146,11 +146,12 @@ def good_until_width(feed, frames=40, tries=4):
     """
     Send good frames until the estimator's width arrives (``frames`` at a time).
 
-    A width that goes out before the listener matches the new estimator's publisher is
-    lost (volatile), and the first test's burst gives only three or four: twice, in runs
-    of the whole suite, none arrived in 16 s after 40 frames (not reproduced alone in 11
-    runs; a publisher of the previous test's estimator still known to discovery would
-    satisfy the fixture's wait, a suspicion, not proven).
+    A width that goes out before the new estimator's publisher has matched the listener is
+    lost (volatile; the fixture waits until the listener sees the publisher, which
+    discovery does not make mutual at once), and a burst of frames gives only three or
+    four: in runs of the whole suite none arrived in 16 s after 40 or 60 frames, three
+    times, the last with every test's estimator in a namespace of its own (so not a
+    stopping estimator of the previous test).
     """
     for _ in range(tries):
         feed.good(frames)
@@ -160,8 +161,7 @@ def good_until_width(feed, frames=40, tries=4):
 
 
 def test_every_kind_of_bad_frame_is_dropped_and_counted(feed):
-    feed.good(60)
-    settle_for_width(feed)
+    good_until_width(feed, frames=60)
     assert feed.widths and abs(feed.widths[-1] / 2e-3 - 1) < 0.05
     n_widths = len(feed.widths)
     stamp = divmod(BASE_NS + 10 ** 10, 1_000_000_000)
