@@ -756,7 +756,8 @@ def _realigned(x: npt.NDArray[np.float64], mean: npt.NDArray[np.float64],
     :param mean: their average [m/s^2].
     :param z: the average through the detector's spike filter ``kern`` [m/s^2].
     :param k: the first impact found in it (the column D is taken at).
-    :param nulls: the passages' counterparts without an impact, or None (not tested).
+    :param nulls: the passages' counterparts without an impact, shaped as ``x``, or None
+        (not tested).
     :param window: columns ``(lo, hi)`` searched for D.
     :param floor: depth D must pass [m/s^2].
     :param kern: the detector's spike filter.
@@ -780,9 +781,8 @@ def _realigned(x: npt.NDArray[np.float64], mean: npt.NDArray[np.float64],
         k2 = _first_impact(m2, z2, lo_d, hi_d, fraction, floor)
         if abs(k2 - j) > 1 or float(z2[k2]) > float(z2[lo_d:hi_d].min()):
             continue
-        n2 = nulls
-        if nulls is not None and nulls.ndim == 2 and nulls.shape[0] and \
-                nulls.shape[1] == x.shape[1]:
+        n2 = None
+        if nulls is not None:
             null_shifts = _best_shifts(nulls, tmpl, j - h, r)
             depth = float(-_shifted_mean(nulls, null_shifts, r)[j - h:j + h + 1].min())
             if float(-m2[k2]) < null_factor * max(depth, 0.0):
@@ -861,6 +861,8 @@ def time_ensemble(segs: npt.ArrayLike, pre: int, fs: float,
     mean, boot, z, zb, floor, k = first(x)
     if nulls is not None:
         nulls = np.asarray(nulls, dtype=np.float64)
+        if not (nulls.ndim == 2 and nulls.shape[0] and nulls.shape[1] == x.shape[1]):
+            nulls = None     # none, or not the passages' counterparts: the test is skipped
     # where the tracker aligned the passages on an impact after D: realigned on D
     moved = _realigned(x, mean, z, k, nulls, (lo_d, hi_d), floor, kern, impact_fraction,
                        s.null_factor)
@@ -915,11 +917,8 @@ def time_ensemble(segs: npt.ArrayLike, pre: int, fs: float,
         depth = max(depth, float(-mean[pre - 3:pre + 4].min()))
     null_depth = math.nan
     if nulls is not None:
-        nm = np.asarray(nulls, dtype=np.float64)
-        if nm.ndim == 2 and nm.shape[0] and nm.shape[1] == x.shape[1]:
-            nm = nm.mean(axis=0)
-            null_depth = float(-nm[pre - 3:pre + 4].min())
-            aligned = aligned and depth >= s.null_factor * max(null_depth, 0.0)
+        null_depth = float(-nulls.mean(axis=0)[pre - 3:pre + 4].min())
+        aligned = aligned and depth >= s.null_factor * max(null_depth, 0.0)
     resolved = (n >= s.min_passages and where == 0 and snr >= s.destress_snr and tti > 0
                 and float(np.std(tb)) <= s.max_spread * tti and depth >= s.min_snr * noise
                 and aligned)
