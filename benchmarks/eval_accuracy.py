@@ -132,6 +132,12 @@ def chain_signal(width, mass, hz, seconds, cache, fs, chain):
     return x, speeds, flat
 
 
+def pheno_tti(bearing, hz, load, width):
+    """Give the A-to-D time the phenomenological passages of a width get [s] (the model's)."""
+    tm = timing_model(bearing, hz, load)
+    return float(np.interp(width, tm.widths, tm.tti_ad))
+
+
 #: the phenomenological source's speed drift: one speed per this much stream [s]
 PHENO_DRIFT_STEP = 0.5
 #: ... drifting with this correlation time, as the simulator's drift_seconds [s]
@@ -161,8 +167,7 @@ def pheno_drifting(width, mass, hz, seconds, fs, chain):
     first = 2e-3
     for k, v in enumerate(u):
         h = hz * (1.0 + chain['drift'] * v)
-        tm = timing_model(bearing, h, load)
-        tad = float(np.interp(width, tm.widths, tm.tti_ad))
+        tad = pheno_tti(bearing, h, load, width)
         period = 1.0 / bearing.ball_pass_frequency_outer(h)
         opts = {'slip': chain.get('slip', 0.0), 'seed': int(width * 1e6) + k, 'first': first}
         x, t_a = passage_signal(fs, PHENO_DRIFT_STEP, period, tad, modes=modes, **opts)
@@ -183,8 +188,7 @@ def pheno_signal(width, mass, hz, seconds, fs, chain):
     if chain.get('drift', 0.0):
         return pheno_drifting(width, mass, hz, seconds, fs, chain)
     bearing = Bearing(inner_mass=mass)
-    tm = timing_model(bearing, hz, mass * bearing.gravity)
-    tad = float(np.interp(width, tm.widths, tm.tti_ad))
+    tad = pheno_tti(bearing, hz, mass * bearing.gravity, width)
     modes = tuple(m for m in chain.get('modes', ()) if m.frequency < 2.0 * fs)
     period = 1.0 / bearing.ball_pass_frequency_outer(hz)
     x, _ = passage_signal(fs, seconds, period, tad, slip=chain.get('slip', 0.0), modes=modes,
