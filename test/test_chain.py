@@ -269,6 +269,33 @@ def test_equaliser_recovers_a_known_mode_and_undoes_it():
     assert np.abs(out[tail]).max() < 0.2 * np.abs(y[tail]).max()
 
 
+@pytest.mark.parametrize('mode', [Mode(10000.0, 0.05), None])
+def test_a_ring_buried_in_noise_shows_in_the_impacts_average(mode):
+    # unit impacts every 701 samples through a 10 kHz mount of damping 0.05, in white
+    # noise of 0.22 of the ring's peak: the stream's decays show no resonance, the average
+    # of 256 segments aligned on the impacts shows the mount (noise / 16), which marks
+    # the chain as not undone; without the mount the average shows nothing
+    n = int(6.0 * FS)
+    x = np.zeros(n)
+    at = np.arange(200, n - 200, 701)
+    x[at] = -1.0
+    y = ModeFilter(FS, mode).process(x) if mode else x
+    y = y + np.random.default_rng(3).normal(0.0, 0.22 * np.abs(y).max(), n)
+    eq = BlindEqualiser(FS, ON)
+    for k in range(0, n, 12800):
+        eq.process(y[k:k + 12800])
+        # the detector reports an impact once the samples after it have arrived
+        eq.add_impacts(at[(at >= k - 200) & (at < k + 12800 - 200)])
+    assert eq.modes == ()
+    assert eq.sync_count == 256
+    if mode is None:
+        assert eq.ringing == () and eq.undone
+        return
+    assert len(eq.ringing) == 1 and not eq.undone
+    assert_allclose(eq.ringing[0].frequency, 10000.0, rtol=0.01)
+    assert_allclose(eq.ringing[0].damping, 0.05, rtol=0.1)
+
+
 def impact_train(n, period, mode):
     """Return unit impacts every ``period`` samples (exactly periodic) through a mode."""
     x = np.zeros(n)
@@ -489,6 +516,25 @@ def test_a_ring_left_in_noise_flags_the_width_it_moves():
 
 
 @pytest.mark.parametrize('seed', [7, 8])
+def test_a_mount_the_noise_hides_from_the_equaliser_flags_the_width(seed):
+    # a 1.5 mm spall behind a 10 kHz mount of damping 0.05, white noise of std 3 m/s^2:
+    # the stream's decays show no mode, the passages take D late in the mount's ring
+    # (4-5% wide); the average of their decays shows the mount and flags the width. The
+    # flat sensor with the same noise shows no ring
+    x = BearingSimulator(B, 1.5e-3, 20.0, F).read(int(3.0 * FS))
+    noise = np.random.default_rng(seed).normal(0.0, 3.0, x.size)
+    e = feed(through_modes(x, FS, [Mode(10000.0, 0.05)]) + noise, FS)
+    assert e.chain_modes == ()
+    assert FLAG_CHAIN in e.flags
+    assert len(e.chain_ringing) == 1
+    assert_allclose(e.chain_ringing[0].frequency, 10000.0, rtol=0.01)
+    assert_allclose(e.chain_ringing[0].damping, 0.05, rtol=0.2)
+    e = feed(x + noise, FS)
+    assert e.chain_ringing == ()
+    assert FLAG_CHAIN not in e.flags
+
+
+@pytest.mark.parametrize('seed', [7, 8])
 def test_a_broad_mode_the_equaliser_leaves_does_not_split_the_passages(seed):
     # a 4.5 mm spall behind a 5 kHz mode of damping 0.2, noise of a tenth of its impact:
     # the mode is not found, and most passages took its ring 10-30 samples after A for D
@@ -677,6 +723,7 @@ def test_simulate_and_estimate_through_a_housing_on_the_command_line(tmp_path):
     # output-rate signal): the width is right all the same
     assert_allclose(min(out['chain_modes_hz'], key=lambda f: abs(f - 5000.0)), 5000.0,
                     rtol=0.08)
+    assert out['chain_ringing_hz'] == []  # undone, so no ring is left to report
     assert out['truth']['sensor']['sensor.modes.frequencies'] == [5000.0]
     bad = subprocess.run([cli, 'simulate', '--width', '0.002', '--duration', '1', '--out',
                           str(tmp_path / 'bad'), '--mode', '5000:2'],

@@ -178,6 +178,7 @@ def run(args: argparse.Namespace) -> int:
         'n_frames': frames, 'n_bad_frames': bad, 'n_gaps': feeder.gaps,
         'damage': reader.damage, 'truth': reader.truth, 'source': reader.source,
         'chain_modes_hz': [m.frequency for m in e.chain_modes],
+        'chain_ringing_hz': [m.frequency for m in e.chain_ringing],
         'machine_tones_hz': list(e.chain_tones),
         'impact_sharpness': _num(e.sharpness), 'flight_ring': _num(e.flight_ring),
         'snr': _num(e.snr), 'ball_pass_line_db': _num(e.line_db),
@@ -231,6 +232,9 @@ def _summary(label: str, r: dict) -> None:
     if r['chain_modes_hz']:
         print('  measurement chain equalised: modes at '
               + ', '.join(f'{f:.0f}' for f in r['chain_modes_hz']) + ' Hz')
+    if r['chain_ringing_hz']:
+        print("  measurement chain not undone: the impacts' average rings at "
+              + ', '.join(f'{f:.0f}' for f in r['chain_ringing_hz']) + ' Hz')
     if r['machine_tones_hz']:
         print('  machine tones left out of its fit: '
               + ', '.join(f'{f:.0f}' for f in r['machine_tones_hz']) + ' Hz')

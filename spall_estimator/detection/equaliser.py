@@ -70,6 +70,7 @@ Both are pure numerical code with ``fs`` and array arguments; neither logs.
 
 from __future__ import annotations
 
+from collections import deque
 from dataclasses import dataclass
 from fractions import Fraction
 import math
@@ -636,6 +637,15 @@ class BlindEqualiser:
         #: ball-pass frequency of the outer race last given [Hz], None if never
         self.ball_pass_hz: float | None = None
         self.fits = 0
+        #: a resonance the average of the impacts' segments shows where the decays of the
+        #: stream showed none: left in the stream (undoing it there took the impacts into
+        #: the noise), it marks the chain as not undone
+        self.ringing: tuple[ChainMode, ...] = ()
+        self._pre = max(int(round(SYNC_PRE_SECONDS * self.fs)), 1)
+        self._post = max(int(round(s.segment_seconds * self.fs)), 3 * s.order)
+        self._n_check = max(int(round(SYNC_CHECK_SECONDS * self.fs)), 1)
+        #: high-passed segments around the impacts the detector found (add_impacts)
+        self._sync: deque[npt.NDArray[np.float64]] = deque(maxlen=SYNC_PASSAGES)
         self.reset()
 
     def reset(self) -> None:
@@ -650,6 +660,11 @@ class BlindEqualiser:
         self._primed = self.fits > 0 or not self.settings.enabled
         # samples until the next fit: the first as soon as a fit's worth has arrived
         self._countdown = self._n_update if self._primed else self._n_first
+        self._check = self._n_check
+        self._n_in = 0                            # input samples since the reset
+        self._hp_zi = np.zeros((self._hp.shape[0], 2))
+        self._hp_hist = np.zeros(0)               # the latest of them high-passed
+        self._pending: list[int] = []             # impacts whose segment is not in yet
 
     @property
     def noise_gain(self) -> float:
@@ -661,8 +676,38 @@ class BlindEqualiser:
 
     @property
     def undone(self) -> bool:
-        """Whether no resonance is left after equalisation [bool]."""
-        return self.residual_db < self.settings.residual_db
+        """Whether no resonance is left after equalisation, nor in the impacts' average [bool]."""
+        return self.residual_db < self.settings.residual_db and not self.ringing
+
+    def add_impacts(self, indices: npt.ArrayLike) -> None:
+        """
+        Note where the detector found impacts, for the synchronous average.
+
+        :param indices: input samples (counted from the start or the last reset) at the
+            impacts' D [1]; ones whose segment has left the history are ignored.
+        """
+        if self.settings.enabled:
+            self._pending.extend(int(i) for i in np.asarray(indices, dtype=float).round())
+            self._collect()
+
+    @property
+    def sync_count(self) -> int:
+        """Segments around impacts kept for the synchronous average [1]."""
+        return len(self._sync)
+
+    def _collect(self) -> None:
+        """Move the pending impacts whose whole segment has arrived into the average's."""
+        first = self._n_in - self._hp_hist.size
+        keep = []
+        for n in self._pending:
+            lo, hi = n - self._pre, n + self._post
+            if lo < first:
+                continue
+            if hi > self._n_in:
+                keep.append(n)
+                continue
+            self._sync.append(self._hp_hist[lo - first:hi - first].copy())
+        self._pending = keep
 
     def process(self, x: npt.ArrayLike, ball_pass_hz: float | None = None
                 ) -> npt.NDArray[np.float64]:
@@ -683,10 +728,14 @@ class BlindEqualiser:
         if ball_pass_hz is not None:
             self.ball_pass_hz = float(ball_pass_hz)
         out = []
+        n_in = x.size
         while x.size:
             take = min(x.size, self._countdown)
             part, x = x[:take], x[take:]
             self._hist = np.concatenate([self._hist, part])[-self._n_fit:]
+            hp, self._hp_zi = signal.sosfilt(self._hp, part, zi=self._hp_zi)
+            self._hp_hist = np.concatenate([self._hp_hist, hp])[-self._n_fit:]
+            self._n_in += take
             self._countdown -= take
             if self._primed:
                 out.append(self._apply(part))
@@ -702,6 +751,12 @@ class BlindEqualiser:
                     self._primed = True
                     out.append(self._apply(np.concatenate(self._held)))
                     self._held = []
+        self._collect()
+        if self._primed and not self.modes and not self.ringing:
+            self._check -= n_in
+            if self._check <= 0:
+                self._check = self._n_check
+                self.ringing = tuple(m for m, _ in self._sync_modes())
         return np.concatenate(out) if out else np.zeros(0)
 
     def _apply(self, x: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
@@ -799,6 +854,9 @@ class BlindEqualiser:
             kept = [j for j, m in enumerate(modes) if m in hidden
                     or self._seen_alone(j, poles, y0)]
             modes, poles = [modes[j] for j in kept], [poles[j] for j in kept]
+        # nothing in the decays of the stream: the average of the impacts' segments may
+        # still show a ring (not undone: see SYNC_PASSAGES)
+        self.ringing = () if modes else tuple(m for m, _ in self._sync_modes())
         self.modes = tuple(sorted(modes, key=lambda m: m.frequency))
         self.residual_db = residual
         # the full inverse unless it raises the stream's robust spread (noise, between the
@@ -906,6 +964,50 @@ class BlindEqualiser:
         return any(abs(m.frequency / f_j - 1.0) <= s.min_spacing
                    for m, _ in resonances(a, self.fs, s))
 
+    def _sync_modes(self) -> list[tuple[ChainMode, complex]]:
+        """
+        Give the strongest resonance of the impacts' average decay, if any.
+
+        The segments are averaged aligned on D and one AR model is fitted (covariance
+        method) to the average from :data:`SYNC_START_SECONDS` after D; its resonances are
+        selected as the stream's are.
+        """
+        if len(self._sync) < SYNC_MIN_PASSAGES:
+            return []
+        s = self.settings
+        avg = np.mean(np.stack(self._sync), axis=0)
+        decay = avg[self._pre + max(int(round(SYNC_START_SECONDS * self.fs)), 1):]
+        order = s.order
+        if decay.size < 3 * order or not np.any(decay):
+            return []
+        rows = decay[np.arange(decay.size - order)[:, None] + np.arange(order + 1)]
+        r = linalg.qr(rows, mode='r', check_finite=False)[0][:order + 1]
+        if not np.all(np.abs(np.diag(r[:order, :order])) > 0.0):
+            return []
+        coef = linalg.solve_triangular(r[:order, :order], r[:order, order],
+                                       check_finite=False)
+        # lightly damped pairs only: the bearing's own ring dynamics gave broad ones in
+        # the averages of flat sensors (1.9-3.6 kHz, damping 0.16-0.24, 28-31 dB, 25-60%
+        # of the decay's energy)
+        found = [mp for mp in resonances(np.concatenate([[1.0], -coef[::-1]]), self.fs, s)
+                 if mp[0].damping < BROAD_DAMPING]
+        if not found:
+            return []
+        # the chain's ring must be most of what decays (the slow re-loading, a quadratic
+        # trend, aside): in a flat sensor's average a light pair of 8.5 dB at 11.5 kHz
+        # (the bearing's own dynamics) explained 2% of it, a 10 kHz mount (general model,
+        # noise of a third of the impact) 68-92% where it moved the width 4-9%, 17% behind
+        # a 2 mm spall whose own ring is strong (there 1% more than the flat sensor's)
+        mode, pole = max(found, key=lambda mp: mp[0].peak_db)
+        k = np.arange(decay.size)
+        u = k / k.size
+        basis = np.stack([(pole ** k).real, (pole ** k).imag, np.ones(k.size), u, u * u],
+                         axis=1)
+        c = np.linalg.lstsq(basis, decay, rcond=None)[0]
+        ring = basis[:, :2] @ c[:2]
+        share = float(np.sum(ring ** 2) / np.sum((decay - basis[:, 2:] @ c[2:]) ** 2))
+        return [(mode, pole)] if share >= SYNC_MIN_SHARE else []
+
     def _both_halves(self, pairs: list[tuple[ChainMode, complex]], y: npt.NDArray[np.float64]
                      ) -> list[tuple[ChainMode, complex]]:
         """
@@ -939,6 +1041,29 @@ class BlindEqualiser:
             targets.append(complex(np.exp(complex(-z_t * w, w * math.sqrt(1.0 - z_t ** 2))
                                           / self.fs)))
         return inverse_fir(targets)
+
+
+#: where the decays of the stream give no resonance (noise of a third of the impact buries
+#: a mount's ring after each impact), the average of the high-passed stream around the
+#: impacts the detector found, aligned on their D, is fitted too: its noise falls as the
+#: square root of their count while the chain's ring, the same after every impact, stays
+#: (a 10 kHz mount of damping 0.05 the stream's fit missed: 9986 Hz, damping 0.048, 10.4 dB
+#: from 634 passages). Such a ring is reported (``ringing``), not undone: the mount had
+#: raised the impacts over the noise, and with it undone the detector found no passage in
+#: that run (before: 634, 9.4% wide). Segments kept [1]
+SYNC_PASSAGES = 256
+#: least segments averaged before the average is fitted [1]
+SYNC_MIN_PASSAGES = 64
+#: the averaged decay is fitted from this long after D (the impact's own pulse) [s]
+SYNC_START_SECONDS = 40e-6
+#: least share of the averaged decay's energy (less a quadratic trend) the resonance's own
+#: damped ring must explain (a least-squares fit of both) to be the chain's [1]
+SYNC_MIN_SHARE = 0.4
+#: the average starts this long before D [s]
+SYNC_PRE_SECONDS = 0.25e-3
+#: while no resonance is undone, the average is fitted this often, and a resonance it
+#: shows makes a refit at once (the next scheduled refit may be seconds away) [s]
+SYNC_CHECK_SECONDS = 1.0
 
 
 #: damping ratios tried, in order, when the full inverse raises the noise too much [1]

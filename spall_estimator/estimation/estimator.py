@@ -432,6 +432,8 @@ class Estimate:
     :param impact_peak: median depth of the impacts' sharp part [m/s^2].
     :param chain_modes: resonances of the measurement chain the equaliser undoes.
     :param chain_noise_gain: white-noise gain of the equaliser [1].
+    :param chain_ringing: a resonance the average of the impacts shows where the stream's
+        decays showed none, left in the stream (``chain_not_equalised``).
     :param chain_tones: machine tones (gear mesh, shaft, electrical) the equaliser's fit
         left out [Hz].
     :param sharpness: median sharpness of the window's impacts [1].
@@ -458,6 +460,7 @@ class Estimate:
     impact_peak: float = math.nan
     chain_modes: tuple[ChainMode, ...] = ()
     chain_noise_gain: float = 1.0
+    chain_ringing: tuple[ChainMode, ...] = ()
     chain_tones: tuple[float, ...] = ()
     sharpness: float = math.nan
     flight_ring: float = math.nan
@@ -715,19 +718,29 @@ class SpallEstimator:
         y = self._resampler.process(self._equaliser.process(
             x, self.bearing.ball_pass_frequency_outer(float(shaft_hz))))
         found, rejected = self._detector.process(y, self._origin, float(shaft_hz))
+        if found:
+            # the impacts, for the equaliser's average of their decays (its input samples)
+            self._equaliser.add_impacts([(p.t_d - self._origin) * self.sample_rate
+                                         for p in found])
         i0, fresh = self._detector.fresh
         self._found_t.extend(p.t_d for p in found)
         if self._started is None:
             self._started = float(t0)
         checking = self._cross_checking() and \
             (self._stream_end - self._started) % CROSS_EVERY < CROSS_SECONDS
-        if fresh.size and (self._tracking(float(shaft_hz)) or checking):
+        tracking = bool(fresh.size) and self._tracking(float(shaft_hz))
+        if fresh.size and (tracking or checking):
             self._line.process(fresh)
             if self._line_allows(float(shaft_hz)):
-                self._tracker.process(i0, fresh, self._detector.time_origin,
-                                      float(shaft_hz),
-                                      self.bearing.ball_pass_frequency_outer(float(shaft_hz)),
-                                      self._tti_window(float(shaft_hz))[1])
+                tr = self._tracker
+                seen = tr.total
+                tr.process(i0, fresh, self._detector.time_origin, float(shaft_hz),
+                           self.bearing.ball_pass_frequency_outer(float(shaft_hz)),
+                           self._tti_window(float(shaft_hz))[1])
+                if tracking and tr.total > seen:
+                    # single passages too few: the tracked impacts show the chain's ring
+                    t = tr.times()[-min(tr.total - seen, tr.count):]
+                    self._equaliser.add_impacts((t - self._origin) * self.sample_rate)
         if found:
             self._quiet_since = self._stream_end
         self.n_rejected += len(rejected)
@@ -801,6 +814,7 @@ class SpallEstimator:
             else:
                 check = None
         chain = {'chain_modes': eq.modes, 'chain_noise_gain': eq.noise_gain,
+                 'chain_ringing': eq.ringing,
                  'chain_tones': tuple(float(f) for f in eq.tones),
                  'sharpness': sharpness, 'flight_ring': ring, 'snr': self._snr(ens),
                  'line_db': line, 'line_amplitude': amplitude}

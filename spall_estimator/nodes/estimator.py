@@ -465,6 +465,7 @@ class SpallEstimatorNode(Node):
             ('Flags', ' '.join(flags)),
             ('Radial load (N)', f"{self.cfg['radial_load']:g}"),
             ('Chain modes (Hz)', ' '.join(f'{m.frequency:.0f}' for m in e.chain_modes)),
+            ('Chain ring left (Hz)', ' '.join(f'{m.frequency:.0f}' for m in e.chain_ringing)),
             ('Machine tones (Hz)', ' '.join(f'{f:.0f}' for f in e.chain_tones)),
             ('Impact sharpness', f'{e.sharpness:.2f}' if math.isfinite(e.sharpness) else ''),
             ('Flight ring (share of the impact)',
