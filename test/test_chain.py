@@ -515,6 +515,37 @@ def test_a_ring_left_in_noise_flags_the_width_it_moves():
     assert_allclose(e.width, 2e-3, rtol=0.02)
 
 
+@pytest.mark.parametrize('mode, fraction', [(Mode(9800.0, 0.03), True),
+                                            (Mode(9800.0, 0.03), False), (None, True)])
+def test_a_ring_near_the_nyquist_frequency_shows_with_d_to_a_fraction_of_a_sample(mode,
+                                                                                  fraction):
+    # impacts (narrow pulses at fractional sample times) through a 9.8 kHz mode of damping
+    # 0.03 sampled at 25.6 kHz, in noise of 0.2 of the peak: the stream's decays show no
+    # mode; the average shows it when each segment is shifted by D's fraction of a sample
+    # (the mode turns 138 degrees a sample), not when D is rounded; no mode, no ring
+    fs = 25600.0
+    n = int(6.0 * fs)
+    at = np.arange(0.01, 5.99, 0.00737) * fs
+    x = np.zeros(n)
+    for a in at:
+        k = np.arange(int(a) - 6, int(a) + 7)
+        x[k] -= np.exp(-0.5 * ((k - a) / 0.6) ** 2)
+    y = ModeFilter(fs, mode).process(x) if mode else x
+    y = y + np.random.default_rng(3).normal(0.0, 0.2 * np.abs(y).max(), n)
+    eq = BlindEqualiser(fs, ON)
+    for k in range(0, n, 6400):
+        eq.process(y[k:k + 6400])
+        done = at[(at >= k - 100) & (at < k + 6400 - 100)]
+        eq.add_impacts(done if fraction else np.round(done))
+    assert eq.modes == () and eq.sync_count == 256
+    if mode is None or not fraction:
+        assert eq.ringing == ()
+        return
+    assert len(eq.ringing) == 1
+    assert_allclose(eq.ringing[0].frequency, 9800.0, rtol=0.005)
+    assert_allclose(eq.ringing[0].damping, 0.03, rtol=0.1)
+
+
 @pytest.mark.parametrize('seed', [7, 8])
 def test_a_mount_the_noise_hides_from_the_equaliser_flags_the_width(seed):
     # a 1.5 mm spall behind a 10 kHz mount of damping 0.05, white noise of std 3 m/s^2:

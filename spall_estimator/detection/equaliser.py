@@ -646,6 +646,7 @@ class BlindEqualiser:
         self._n_check = max(int(round(SYNC_CHECK_SECONDS * self.fs)), 1)
         #: high-passed segments around the impacts the detector found (add_impacts)
         self._sync: deque[npt.NDArray[np.float64]] = deque(maxlen=SYNC_PASSAGES)
+        self._sync_at: deque[float] = deque(maxlen=SYNC_PASSAGES)  # D past their sample
         self.reset()
 
     def reset(self) -> None:
@@ -664,7 +665,7 @@ class BlindEqualiser:
         self._n_in = 0                            # input samples since the reset
         self._hp_zi = np.zeros((self._hp.shape[0], 2))
         self._hp_hist = np.zeros(0)               # the latest of them high-passed
-        self._pending: list[int] = []             # impacts whose segment is not in yet
+        self._pending: list[float] = []           # impacts whose segment is not in yet
 
     @property
     def noise_gain(self) -> float:
@@ -687,7 +688,7 @@ class BlindEqualiser:
             impacts' D [1]; ones whose segment has left the history are ignored.
         """
         if self.settings.enabled:
-            self._pending.extend(int(i) for i in np.asarray(indices, dtype=float).round())
+            self._pending.extend(np.asarray(indices, dtype=float).ravel().tolist())
             self._collect()
 
     @property
@@ -699,14 +700,16 @@ class BlindEqualiser:
         """Move the pending impacts whose whole segment has arrived into the average's."""
         first = self._n_in - self._hp_hist.size
         keep = []
-        for n in self._pending:
-            lo, hi = n - self._pre, n + self._post
+        for at in self._pending:
+            n = math.floor(at)
+            lo, hi = n - self._pre - SYNC_PAD, n + self._post + SYNC_PAD
             if lo < first:
                 continue
             if hi > self._n_in:
-                keep.append(n)
+                keep.append(at)
                 continue
             self._sync.append(self._hp_hist[lo - first:hi - first].copy())
+            self._sync_at.append(at - n)
         self._pending = keep
 
     def process(self, x: npt.ArrayLike, ball_pass_hz: float | None = None
@@ -975,7 +978,15 @@ class BlindEqualiser:
         if len(self._sync) < SYNC_MIN_PASSAGES:
             return []
         s = self.settings
-        avg = np.mean(np.stack(self._sync), axis=0)
+        # each segment shifted by D's fraction of a sample (in frequency), so that the
+        # average keeps a ring near the Nyquist frequency (at 25.6 kHz a 9.8 kHz ring turns
+        # 138 degrees in a sample: with D rounded, the analytic test's average lost it)
+        segs = np.stack(self._sync)
+        nfft = 2 * segs.shape[1]
+        k = np.arange(nfft // 2 + 1)
+        turn = np.exp(2j * np.pi * np.outer(np.asarray(self._sync_at), k) / nfft)
+        avg = np.fft.irfft(np.mean(np.fft.rfft(segs, nfft, axis=1) * turn, axis=0), nfft)
+        avg = avg[SYNC_PAD:SYNC_PAD + self._pre + self._post]
         decay = avg[self._pre + max(int(round(SYNC_START_SECONDS * self.fs)), 1):]
         order = s.order
         if decay.size < 3 * order or not np.any(decay):
@@ -1059,6 +1070,8 @@ SYNC_START_SECONDS = 40e-6
 #: least share of the averaged decay's energy (less a quadratic trend) the resonance's own
 #: damped ring must explain (a least-squares fit of both) to be the chain's [1]
 SYNC_MIN_SHARE = 0.4
+#: samples kept past each end of a segment, for its shift by a fraction of a sample [1]
+SYNC_PAD = 4
 #: the average starts this long before D [s]
 SYNC_PRE_SECONDS = 0.25e-3
 #: while no resonance is undone, the average is fitted this often, and a resonance it
