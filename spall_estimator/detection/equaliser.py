@@ -56,6 +56,12 @@ A refit after a mode is undone may show a mode the first fit hid behind it; it i
 where both halves of the stream agree on it, and the modes taken before it are then
 each checked alone (``BlindEqualiser._hidden``, ``_seen_alone``).
 
+Where the decays of the stream show no resonance (noise buries them), the estimator gives
+the equaliser the impacts it finds (``add_impacts``), and the average of the high-passed
+stream around the newest of them, aligned on D, is fitted the same way: a lightly damped
+ring most of that average's decay is made of is the chain's, reported as ``ringing`` (the
+chain not undone) but not undone (see :data:`SYNC_PASSAGES`).
+
 This is the "fitted modal inverse" of the chain: a full AR pre-whitening would also
 whiten the de-stress pulse and destroy the A event; minimum-entropy deconvolution
 chooses a filter that sharpens impacts but not one that preserves the pulse before
@@ -684,8 +690,9 @@ class BlindEqualiser:
         """
         Note where the detector found impacts, for the synchronous average.
 
-        :param indices: input samples (counted from the start or the last reset) at the
-            impacts' D [1]; ones whose segment has left the history are ignored.
+        :param indices: input samples (counted from the start or the last reset, with
+            their fraction) at the impacts' D [1]; ones whose segment has left the history
+            are ignored.
         """
         if self.settings.enabled:
             self._pending.extend(np.asarray(indices, dtype=float).ravel().tolist())
@@ -1074,8 +1081,8 @@ SYNC_MIN_SHARE = 0.4
 SYNC_PAD = 4
 #: the average starts this long before D [s]
 SYNC_PRE_SECONDS = 0.25e-3
-#: while no resonance is undone, the average is fitted this often, and a resonance it
-#: shows makes a refit at once (the next scheduled refit may be seconds away) [s]
+#: while no resonance is undone, the average is fitted this often (and at each refit):
+#: the next refit may be seconds away [s]
 SYNC_CHECK_SECONDS = 1.0
 
 
