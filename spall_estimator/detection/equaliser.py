@@ -249,7 +249,18 @@ def decay_ar(y: npt.ArrayLike, fs: float, settings: EqualiserSettings
     # stacked rows (gathered at once, the decays' spans found by a compiled loop: the
     # Python loop and a sliding-window view a decay took 10-20 ms a fit): stable for the
     # ill-conditioned covariance of narrow-band decays
-    rows = y[starts[:, None] + np.arange(order + 1)]
+    return prediction_filter(y[starts[:, None] + np.arange(order + 1)])
+
+
+def prediction_filter(rows: npt.NDArray[np.float64]) -> npt.NDArray[np.float64] | None:
+    """
+    Fit the AR model whose rows are ``y[n - order], ..., y[n]`` (covariance method).
+
+    :param rows: array ``(count, order + 1)``: each row the ``order`` samples before one
+        predicted sample, then that sample.
+    :returns: prediction-error filter (``a[0] = 1``), or None for a singular fit.
+    """
+    order = rows.shape[1] - 1
     r = linalg.qr(rows, mode='r', check_finite=False)[0][:order + 1]
     if not np.all(np.abs(np.diag(r[:order, :order])) > 0.0):
         return None
@@ -998,17 +1009,14 @@ class BlindEqualiser:
         order = s.order
         if decay.size < 3 * order or not np.any(decay):
             return []
-        rows = decay[np.arange(decay.size - order)[:, None] + np.arange(order + 1)]
-        r = linalg.qr(rows, mode='r', check_finite=False)[0][:order + 1]
-        if not np.all(np.abs(np.diag(r[:order, :order])) > 0.0):
+        a = prediction_filter(decay[np.arange(decay.size - order)[:, None]
+                                    + np.arange(order + 1)])
+        if a is None:
             return []
-        coef = linalg.solve_triangular(r[:order, :order], r[:order, order],
-                                       check_finite=False)
         # lightly damped pairs only: the bearing's own ring dynamics gave broad ones in
         # the averages of flat sensors (1.9-3.6 kHz, damping 0.16-0.24, 28-31 dB, 25-60%
         # of the decay's energy)
-        found = [mp for mp in resonances(np.concatenate([[1.0], -coef[::-1]]), self.fs, s)
-                 if mp[0].damping < BROAD_DAMPING]
+        found = [mp for mp in resonances(a, self.fs, s) if mp[0].damping < BROAD_DAMPING]
         if not found:
             return []
         # the chain's ring must be most of what decays (the slow re-loading, a quadratic
