@@ -151,6 +151,9 @@ class SpallEstimatorNode(Node):
         self._arrivals: deque[float] = deque(maxlen=500)
         self._last_arrival: float | None = None
         self._speed: tuple[float, float] | None = None  # (stamp s, Hz)
+        #: frames received and not yet handled, each with the speed known on arrival
+        self._inbox: list[tuple[Float64MultiArray, tuple[float, float] | None]] = []
+        self._inbox_values = 0
         self._joint_missing = False
         self._log_times: dict[str, float] = {}
         self._open_history()
@@ -269,31 +272,48 @@ class SpallEstimatorNode(Node):
         stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
         self._speed = (stamp, float(msg.velocity[k]) / (2.0 * math.pi))
 
-    def _shaft_hz(self, t0: float) -> float | None:
+    def _shaft_hz(self, t0: float, measured: tuple[float, float] | None) -> float | None:
+        """Give the shaft speed of a frame starting at ``t0`` [s] [Hz], or None."""
         if self.cfg['speed.source'] == 'parameter':
             return float(self.cfg['shaft_speed'])
-        if self._speed is None:
+        if measured is None:
             return None
-        stamp, hz = self._speed
+        stamp, hz = measured
         if abs(t0 - stamp) > SPEED_MAX_AGE_S:
             return None
         return hz
 
     def _on_frame(self, msg: Float64MultiArray) -> None:
-        try:
-            self._handle_frame(msg)
-        except Exception as err:  # noqa: B902 - a bad frame must never stop the node
-            self.internal_errors += 1
-            self._pending.clear()
-            self._pending_n = 0
-            self.core.reset_stream()
-            self._say('internal', f'frame dropped after an unexpected error: '
-                      f'{type(err).__name__}: {err}', True)
-
-    def _handle_frame(self, msg: Float64MultiArray) -> None:
+        # a frame is only noted on arrival, with the shaft speed known then; the frames of
+        # a block are decoded and checked together when the block is due, or at the next
+        # diagnostics (the block waits for its last frame anyway; one by one, each woken
+        # cold, decoding took 100 us a frame against 13 us in a row: BENCHMARKS.md)
         now = time.monotonic()
         self._arrivals.append(now)
         self._last_arrival = now
+        self._inbox.append((msg, self._speed))
+        self._inbox_values += len(msg.data)
+        if self._inbox_values >= BLOCK_SECONDS * self.cfg['sample_rate']:
+            self._drain()
+
+    def _drain(self) -> None:
+        """Handle the frames noted since the last drain, in their order of arrival."""
+        inbox, self._inbox = self._inbox, []
+        self._inbox_values = 0
+        for msg, measured in inbox:
+            try:
+                self._handle_frame(msg, measured)
+            except Exception as err:  # noqa: B902 - a bad frame must never stop the node
+                self.internal_errors += 1
+                self._pending.clear()
+                self._pending_n = 0
+                self.core.reset_stream()
+                self._say('internal', f'frame dropped after an unexpected error: '
+                          f'{type(err).__name__}: {err}', True)
+
+    def _handle_frame(self, msg: Float64MultiArray,
+                      measured: tuple[float, float] | None) -> None:
+        """Check one frame and add it to the pending block (``measured``: see _speed)."""
         try:
             frame = decode_message(msg)
         except FrameError as err:
@@ -328,7 +348,7 @@ class SpallEstimatorNode(Node):
         self._last_seq = frame.seq
         self._next_t = frame.t0 + frame.duration
         self.frames += 1
-        speed = self._shaft_hz(frame.t0)
+        speed = self._shaft_hz(frame.t0, measured)
         if self._pending and not _joinable(speed, self._pending_speed):
             self._flush()
         if not self._pending:
@@ -383,6 +403,7 @@ class SpallEstimatorNode(Node):
                 self.history.commit()
             except HistoryError as err:
                 self._say('history', str(err), True)
+        self._drain()   # the counters below count every frame received so far
         now = time.monotonic()
         if self._pending and self._last_arrival is not None and \
                 now - self._last_arrival > IDLE_FLUSH_S:
