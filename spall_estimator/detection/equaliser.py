@@ -79,6 +79,7 @@ from __future__ import annotations
 from collections import deque
 from dataclasses import dataclass
 from fractions import Fraction
+import itertools
 import math
 
 import numpy as np
@@ -664,6 +665,11 @@ class BlindEqualiser:
         #: high-passed segments around the impacts the detector found (add_impacts)
         self._sync: deque[npt.NDArray[np.float64]] = deque(maxlen=SYNC_PASSAGES)
         self._sync_at: deque[float] = deque(maxlen=SYNC_PASSAGES)  # D past their sample
+        #: their spectra, each shifted by its D's fraction of a sample, made when first
+        #: needed: a segment is transformed once, not at every check (the check took a
+        #: quarter of a clean stream's offline time, 1.8 ms a second of stream)
+        self._sync_spec: deque[npt.NDArray[np.complex128]] = deque(maxlen=SYNC_PASSAGES)
+        self._sync_new = 0      # segments not transformed yet, the newest [1]
         self.reset()
 
     def reset(self) -> None:
@@ -728,6 +734,7 @@ class BlindEqualiser:
                 continue
             self._sync.append(self._hp_hist[lo - first:hi - first].copy())
             self._sync_at.append(at - n)
+            self._sync_new += 1
         self._pending = keep
 
     def process(self, x: npt.ArrayLike, ball_pass_hz: float | None = None
@@ -999,11 +1006,17 @@ class BlindEqualiser:
         # each segment shifted by D's fraction of a sample (in frequency), so that the
         # average keeps a ring near the Nyquist frequency (at 25.6 kHz a 9.8 kHz ring turns
         # 138 degrees in a sample: with D rounded, the analytic test's average lost it)
-        segs = np.stack(self._sync)
-        nfft = 2 * segs.shape[1]
-        k = np.arange(nfft // 2 + 1)
-        turn = np.exp(2j * np.pi * np.outer(np.asarray(self._sync_at), k) / nfft)
-        avg = np.fft.irfft(np.mean(np.fft.rfft(segs, nfft, axis=1) * turn, axis=0), nfft)
+        nfft = 2 * self._sync[0].size
+        new = min(self._sync_new, len(self._sync))
+        if new:
+            first = len(self._sync) - new
+            segs = np.stack(list(itertools.islice(self._sync, first, None)))
+            at = np.fromiter(itertools.islice(self._sync_at, first, None), float, new)
+            k = np.arange(nfft // 2 + 1)
+            turn = np.exp(2j * np.pi * np.outer(at, k) / nfft)
+            self._sync_spec.extend(np.fft.rfft(segs, nfft, axis=1) * turn)
+            self._sync_new = 0
+        avg = np.fft.irfft(np.mean(np.stack(self._sync_spec), axis=0), nfft)
         avg = avg[SYNC_PAD:SYNC_PAD + self._pre + self._post]
         decay = avg[self._pre + max(int(round(SYNC_START_SECONDS * self.fs)), 1):]
         order = s.order
