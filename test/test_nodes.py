@@ -18,6 +18,7 @@ import itertools
 import math
 import signal
 import subprocess
+import sys
 import time
 
 from conftest import executable, fresh_namespace, REPO, spin_until
@@ -533,3 +534,31 @@ def test_frames_whose_measured_speed_drifts_join_one_block():
     assert _joinable(None, None)
     assert not _joinable(None, first) and not _joinable(first, None)
     assert _joinable(0.0, 0.0) and not _joinable(1e-9, 0.0)
+
+
+@pytest.mark.parametrize('hangs', [True, False])
+def test_a_teardown_that_hangs_ends_the_process(ros_env, hangs):
+    # rclpy's executor once busy-looped in its teardown for ever (SIGINT and SIGTERM
+    # unheard): the watchdog ends such a process after TEARDOWN_LIMIT_S with its stacks on
+    # stderr and exit code 1; a teardown that finishes cancels it (the process lives on)
+    script = (
+        'import sys, time\n'
+        'import spall_estimator.nodes.common as common\n'
+        'common.TEARDOWN_LIMIT_S = 1.0\n'
+        'class Executor:\n'
+        '    def shutdown(self, timeout_sec=None):\n'
+        f'        time.sleep({60.0 if hangs else 0.0})\n'
+        'common._teardown(Executor(), [])\n'
+        'time.sleep(2.0)\n'
+        "print('lived on')\n")
+    t0 = time.monotonic()
+    done = subprocess.run([sys.executable, '-c', script], env=ros_env, capture_output=True,
+                          text=True, timeout=30)
+    took = time.monotonic() - t0
+    if hangs:
+        assert done.returncode == 1, done.stderr
+        assert 'in shutdown' in done.stderr and 'lived on' not in done.stdout
+        assert took < 20.0
+    else:
+        assert done.returncode == 0, done.stderr
+        assert 'lived on' in done.stdout and 'Timeout' not in done.stderr

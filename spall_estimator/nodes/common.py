@@ -17,6 +17,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+import faulthandler
 import importlib
 import re
 import signal
@@ -140,6 +141,9 @@ def message_class(type_name: str) -> Any:
 
 #: a bearing's name: one ROS name token (it becomes a namespace)
 _TOKEN = re.compile(r'^[A-Za-z][A-Za-z0-9_]*$')
+#: the longest a process's teardown may take before it is ended (see _teardown; ros2
+#: launch, 5 s after its SIGINT, sends SIGTERM, and SIGKILL 5 s later) [s]
+TEARDOWN_LIMIT_S = 5.0
 
 
 @dataclass(frozen=True)
@@ -355,14 +359,26 @@ def spin_node(factory: Callable[..., Node], args: Sequence[str] | None = None,
 
 
 def _teardown(executor: Any, nodes: Sequence[Node]) -> None:
-    """Destroy the nodes that were built and shut rclpy down, the Jazzy way."""
-    for node in nodes:
+    """
+    Shut the executor down, destroy the nodes that were built, shut rclpy down.
+
+    The executor goes first, as in ros2/examples: it lets go of every node's entities
+    while they still exist (the EventsExecutor frees their callbacks only when it next
+    updates them; with the nodes destroyed first, one stop in about ten of a noisy node
+    whose source stopped with it busy-looped in that update for ever, SIGINT and SIGTERM
+    unheard). Should anything in rclpy or the middleware still hang, the process ends
+    after :data:`TEARDOWN_LIMIT_S` with every thread's stack on stderr and exit code 1
+    (``faulthandler``'s watchdog: a C thread, it needs no GIL).
+    """
+    faulthandler.dump_traceback_later(TEARDOWN_LIMIT_S, exit=True)
+    try:
         if executor is not None:
-            executor.remove_node(node)
-        node.destroy_node()
-    if executor is not None:
-        executor.shutdown(timeout_sec=0.0)
-    rclpy.try_shutdown()
+            executor.shutdown(timeout_sec=TEARDOWN_LIMIT_S)
+        for node in nodes:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    finally:
+        faulthandler.cancel_dump_traceback_later()
 
 
 def make_executor(kind: str) -> Any:
