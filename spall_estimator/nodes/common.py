@@ -364,9 +364,9 @@ def _teardown(executor: Any, nodes: Sequence[Node]) -> None:
 
     The executor goes first, as in ros2/examples: it lets go of every node's entities
     while they still exist (the EventsExecutor frees their callbacks only when it next
-    updates them; with the nodes destroyed first, one stop in about ten of a noisy node
-    whose source stopped with it busy-looped in that update for ever, SIGINT and SIGTERM
-    unheard). Should anything in rclpy or the middleware still hang, the process ends
+    updates them; with the nodes destroyed first, one of some forty stops of a noisy
+    node whose source stopped with it busy-looped in that update for ever, SIGINT and
+    SIGTERM unheard). Should anything in rclpy or the middleware still hang, the process ends
     after :data:`TEARDOWN_LIMIT_S` with every thread's stack on stderr and exit code 1
     (``faulthandler``'s watchdog: a C thread, it needs no GIL).
     """
