@@ -293,7 +293,11 @@ class SpallEstimatorNode(Node):
         self._last_arrival = now
         self._inbox.append((msg, self._speed))
         self._inbox_values += len(msg.data)
-        if self._inbox_values >= BLOCK_SECONDS * self.cfg['sample_rate']:
+        # as soon as the block may be complete, counting its frames already pending (a
+        # drain at the diagnostics): a frame's values are its samples and its header. A
+        # block cut short by a change of speed is seen only at that drain: up to a block
+        # late (its passages and widths the same)
+        if self._pending_n + self._inbox_values >= BLOCK_SECONDS * self.cfg['sample_rate']:
             self._drain()
 
     def _drain(self) -> None:
