@@ -79,7 +79,6 @@ from __future__ import annotations
 from collections import deque
 from dataclasses import dataclass
 from fractions import Fraction
-import itertools
 import math
 
 import numpy as np
@@ -662,14 +661,14 @@ class BlindEqualiser:
         self._pre = max(int(round(SYNC_PRE_SECONDS * self.fs)), 1)
         self._post = max(int(round(s.segment_seconds * self.fs)), 3 * s.order)
         self._n_check = max(int(round(SYNC_CHECK_SECONDS * self.fs)), 1)
-        #: high-passed segments around the impacts the detector found (add_impacts)
-        self._sync: deque[npt.NDArray[np.float64]] = deque(maxlen=SYNC_PASSAGES)
-        self._sync_at: deque[float] = deque(maxlen=SYNC_PASSAGES)  # D past their sample
-        #: their spectra, each shifted by its D's fraction of a sample, made when first
-        #: needed: a segment is transformed once, not at every check (the check took a
-        #: quarter of a clean stream's offline time, 1.8 ms a second of stream)
+        #: high-passed segments around the impacts the detector found (add_impacts), each
+        #: with D past its sample [1], until a check transforms them
+        self._sync_raw: deque[tuple[npt.NDArray[np.float64], float]] = \
+            deque(maxlen=SYNC_PASSAGES)
+        #: the spectra of the older ones, each shifted by its D's fraction of a sample: a
+        #: segment is transformed once, not at every check (the check took a quarter of a
+        #: clean stream's offline time, 1.8 ms a second of stream)
         self._sync_spec: deque[npt.NDArray[np.complex128]] = deque(maxlen=SYNC_PASSAGES)
-        self._sync_new = 0      # segments not transformed yet, the newest [1]
         self.reset()
 
     def reset(self) -> None:
@@ -718,7 +717,7 @@ class BlindEqualiser:
     @property
     def sync_count(self) -> int:
         """Segments around impacts kept for the synchronous average [1]."""
-        return len(self._sync)
+        return min(len(self._sync_spec) + len(self._sync_raw), SYNC_PASSAGES)
 
     def _collect(self) -> None:
         """Move the pending impacts whose whole segment has arrived into the average's."""
@@ -732,9 +731,7 @@ class BlindEqualiser:
             if hi > self._n_in:
                 keep.append(at)
                 continue
-            self._sync.append(self._hp_hist[lo - first:hi - first].copy())
-            self._sync_at.append(at - n)
-            self._sync_new += 1
+            self._sync_raw.append((self._hp_hist[lo - first:hi - first].copy(), at - n))
         self._pending = keep
 
     def process(self, x: npt.ArrayLike, ball_pass_hz: float | None = None
@@ -1000,22 +997,20 @@ class BlindEqualiser:
         method) to the average from :data:`SYNC_START_SECONDS` after D; its resonances are
         selected as the stream's are.
         """
-        if len(self._sync) < SYNC_MIN_PASSAGES:
+        if self.sync_count < SYNC_MIN_PASSAGES:
             return []
         s = self.settings
         # each segment shifted by D's fraction of a sample (in frequency), so that the
         # average keeps a ring near the Nyquist frequency (at 25.6 kHz a 9.8 kHz ring turns
         # 138 degrees in a sample: with D rounded, the analytic test's average lost it)
-        nfft = 2 * self._sync[0].size
-        new = min(self._sync_new, len(self._sync))
-        if new:
-            first = len(self._sync) - new
-            segs = np.stack(list(itertools.islice(self._sync, first, None)))
-            at = np.fromiter(itertools.islice(self._sync_at, first, None), float, new)
+        nfft = 2 * (self._pre + self._post + 2 * SYNC_PAD)
+        if self._sync_raw:
+            segs = np.stack([seg for seg, _ in self._sync_raw])
+            at = np.array([frac for _, frac in self._sync_raw])
             k = np.arange(nfft // 2 + 1)
             turn = np.exp(2j * np.pi * np.outer(at, k) / nfft)
             self._sync_spec.extend(np.fft.rfft(segs, nfft, axis=1) * turn)
-            self._sync_new = 0
+            self._sync_raw.clear()
         avg = np.fft.irfft(np.mean(np.stack(self._sync_spec), axis=0), nfft)
         avg = avg[SYNC_PAD:SYNC_PAD + self._pre + self._post]
         decay = avg[self._pre + max(int(round(SYNC_START_SECONDS * self.fs)), 1):]
