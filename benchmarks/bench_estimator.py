@@ -20,6 +20,9 @@ feeds it (goal: 500 x real time). Online: the time to process one 1024-sample fr
 median and 99th percentile, as the node feeds it (goal: median at most 2 ms).
 Table 1 bearing, 20 rps, a 2 mm spall, 51200 Hz; one core.
 
+The process asks for one BLAS thread first, as the estimate command and the nodes do
+(:mod:`spall_estimator.blas_threads`; the environment's setting is kept).
+
 Online here also counts the estimate the node computes whenever it may have changed, and
 gives the mean cost as a share of one core. ``--noise-ratio R`` adds white noise of std the
 impact peak over R (issue 16: the ensemble of aligned passages then carries the estimate).
@@ -31,15 +34,21 @@ Run: .venv/bin/python benchmarks/bench_estimator.py [--seconds S] [--repeat N] [
 import argparse
 import time
 
-import numpy as np
-from spall_estimator.config import load_config
-from spall_estimator.detection.ensemble import EnsembleSettings
-from spall_estimator.detection.equaliser import EqualiserSettings
-from spall_estimator.estimation.estimator import SpallEstimator
-from spall_estimator.simulation.simulator import BearingSimulator
+from spall_estimator.blas_threads import use_one_blas_thread
 
 
 def main() -> None:
+    # one BLAS thread, as the estimate command and the nodes ask for before numpy loads:
+    # OpenBLAS otherwise starts one a core, the idle ones spin after every small product and
+    # CPU time counts them (20 s clean, 2026-12-18: 112-116 x real time with two, 207-222 x)
+    use_one_blas_thread()
+    import numpy as np
+    from spall_estimator.config import load_config
+    from spall_estimator.detection.ensemble import EnsembleSettings
+    from spall_estimator.detection.equaliser import EqualiserSettings
+    from spall_estimator.estimation.estimator import SpallEstimator
+    from spall_estimator.simulation.simulator import BearingSimulator
+
     parser = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
     parser.add_argument('--seconds', type=float, default=20.0)
     parser.add_argument('--repeat', type=int, default=5, help='offline runs to take the median of')
