@@ -378,6 +378,33 @@ def test_distance_transform_gives_the_direct_programme(period, half, spikes):
     assert np.array_equal(out[0][1], out[1][1])
 
 
+def test_passages_come_oldest_first_from_the_doubled_ring():
+    # each passage is kept twice so that the newest ones are one view of the buffer: over
+    # a ring that has wrapped, the passages (all, since a time, near a speed) are the rows
+    # kept, oldest first; the view cannot be written to; a selection that is not the
+    # newest passages (the speed stepped since) is a copy
+    tr = ImpactTracker(FS, detector().spike_kernel, EnsembleSettings(max_passages=40))
+    tr.process(0, np.zeros(64), 0.0, HZ, B.ball_pass_frequency_outer(HZ), 1e-3)
+    width = tr.passages().shape[1]
+    assert tr.passages().shape == (0, width) and width > 0
+    for i in range(100):
+        tr._hz = HZ if i < 80 else 1.2 * HZ
+        row = np.full(width, float(i))
+        tr._keep(row, 0.01 * i, float(i), 0.0, -row)
+    newest = tr.passages()
+    assert_allclose(newest, np.repeat(np.arange(60.0, 100.0)[:, None], width, axis=1))
+    assert not newest.flags.writeable
+    with pytest.raises(ValueError):
+        newest[0, 0] = 1.0
+    assert_allclose(tr.passages(since=0.895)[:, -1], np.arange(90.0, 100.0))
+    assert_allclose(tr.null_passages(since=0.895)[:, 0], -np.arange(90.0, 100.0))
+    assert_allclose(tr.passages(near_hz=1.2 * HZ)[:, 0], np.arange(80.0, 100.0))
+    older = tr.passages(near_hz=HZ)
+    assert_allclose(older[:, 0], np.arange(60.0, 80.0))
+    assert older.flags.writeable
+    assert_allclose(tr.times(), 0.01 * np.arange(60, 100))
+
+
 @pytest.mark.parametrize('noise, seed', [(0.0, 1), (2.0, 2), (5.0, 3)])
 def test_compiled_bootstrap_times_every_resample_as_the_detector_does(noise, seed):
     # the detector's batch timer (one compiled loop over the resamples) against its

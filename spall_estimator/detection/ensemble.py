@@ -41,6 +41,7 @@ of the ensemble's own noise.
 from __future__ import annotations
 
 from dataclasses import dataclass
+import functools
 import math
 from typing import Callable
 
@@ -355,16 +356,42 @@ class ImpactTracker:
             this one [Hz] (NaN: at any speed).
         :returns: array ``(count, pre + post)`` [m/s^2]; the impact at column ``pre``.
         """
-        return self._segs[self._kept(since, near_hz)]
+        return self._rows(self._segs, since, near_hz)
+
+    def _rows(self, rows: npt.NDArray[np.float64], since: float, near_hz: float
+              ) -> npt.NDArray[np.float64]:
+        """
+        Give the kept rows of a buffer of passages, oldest first.
+
+        The buffers hold each passage twice, at its ring row and ``capacity`` rows on
+        (:meth:`_keep`), so the latest passages are consecutive rows: where those kept are
+        the newest ones, a read-only view of them (a window of 1000 passages is 2.5 MB a
+        copy), else a copy.
+        """
+        order, keep = self._order(since, near_hz)
+        n = order.size
+        m = int(np.count_nonzero(keep))
+        if m and keep[n - m:].all():
+            start = int(order[n - m])
+            view = rows[start:start + m]
+            view.flags.writeable = False
+            return view
+        return rows[order[keep]]
+
+    def _order(self, since: float, near_hz: float
+               ) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.bool_]]:
+        """Ring rows of the passages, oldest first, and which are at or after ``since``."""
+        n = self._count
+        order = (np.arange(n) + (self._head - n)) % max(self._seg_t.size, 1)
+        keep = self._seg_t[order] >= since
+        if math.isfinite(near_hz):
+            keep &= np.abs(self._seg_hz[order] - near_hz) <= SPEED_SHARE * near_hz
+        return order, keep
 
     def _kept(self, since: float = -math.inf, near_hz: float = math.nan
               ) -> npt.NDArray[np.int64]:
         """Ring-buffer rows of the passages at or after ``since`` [s], oldest first."""
-        n = self._count
-        order = (np.arange(n) + (self._head - n)) % max(self._segs.shape[0], 1)
-        keep = self._seg_t[order] >= since
-        if math.isfinite(near_hz):
-            keep &= np.abs(self._seg_hz[order] - near_hz) <= SPEED_SHARE * near_hz
+        order, keep = self._order(since, near_hz)
         return order[keep]
 
     def speeds(self, since: float = -math.inf, near_hz: float = math.nan
@@ -391,7 +418,7 @@ class ImpactTracker:
         :param near_hz: see :meth:`passages` [Hz].
         :returns: array ``(count, pre + post)`` [m/s^2].
         """
-        return self._nulls[self._kept(since, near_hz)]
+        return self._rows(self._nulls, since, near_hz)
 
     def times(self) -> npt.NDArray[np.float64]:
         """Stream times of the ensemble's impacts, oldest first [s]."""
@@ -438,8 +465,9 @@ class ImpactTracker:
             self._pre = int(math.ceil((tti_max + BOUNCE_SECONDS) * self.fs)) + 32
             self._post = int(math.ceil(self.settings.post_seconds * self.fs)) + 16
             cap = self.settings.max_passages
-            self._segs = np.zeros((cap, self._pre + self._post))
-            self._nulls = np.zeros((cap, self._pre + self._post))
+            # each passage twice: see _rows
+            self._segs = np.zeros((2 * cap, self._pre + self._post))
+            self._nulls = np.zeros((2 * cap, self._pre + self._post))
             self._seg_t = np.full(cap, -math.inf)
             self._seg_hz = np.full(cap, math.nan)
             self._seg_score = np.zeros(cap)
@@ -526,13 +554,14 @@ class ImpactTracker:
 
     def _keep(self, seg: npt.NDArray[np.float64], t: float, score: float, null: float,
               null_seg: npt.NDArray[np.float64]) -> None:
-        cap = self._segs.shape[0]
-        self._segs[self._head % cap] = seg
-        self._nulls[self._head % cap] = null_seg
-        self._seg_t[self._head % cap] = t
-        self._seg_hz[self._head % cap] = self._hz
-        self._seg_score[self._head % cap] = score
-        self._seg_null[self._head % cap] = null
+        cap = self._seg_t.size
+        row = self._head % cap
+        self._segs[row] = self._segs[row + cap] = seg
+        self._nulls[row] = self._nulls[row + cap] = null_seg
+        self._seg_t[row] = t
+        self._seg_hz[row] = self._hz
+        self._seg_score[row] = score
+        self._seg_null[row] = null
         self._head = (self._head + 1) % cap
         self._count = min(self._count + 1, cap)
         self._total += 1
@@ -792,6 +821,29 @@ def _realigned(x: npt.NDArray[np.float64], mean: npt.NDArray[np.float64],
     return None
 
 
+@functools.lru_cache(maxsize=4)
+def _bootstrap_counts(n: int, bootstrap: int, seed: int) -> npt.NDArray[np.float64]:
+    """
+    Give each resample's counts of ``n`` draws with replacement from ``n`` passages.
+
+    A multinomial of ``n`` equal cells per resample (numpy's multinomial draw took 7 ms
+    for 100 resamples of 1000 passages, this 1.5 ms), as floats for the product with the
+    passages; the same for the same arguments, so kept (a full window times its ensemble
+    with the same ``n`` every time).
+
+    :param n: passages [1].
+    :param bootstrap: resamples [1].
+    :param seed: seed of the resampling.
+    :returns: read-only array ``(bootstrap, n)`` [1].
+    """
+    rng = np.random.default_rng(seed)
+    draws = rng.integers(0, n, size=(bootstrap, n)) + n * np.arange(bootstrap)[:, None]
+    counts = np.bincount(draws.ravel(), minlength=bootstrap * n).reshape(bootstrap, n)
+    counts = counts.astype(np.float64)
+    counts.flags.writeable = False
+    return counts
+
+
 def time_ensemble(segs: npt.ArrayLike, pre: int, fs: float,
                   timer: Callable[..., tuple], window: tuple[float, float],
                   spike: npt.ArrayLike, impact_fraction: float,
@@ -838,11 +890,7 @@ def time_ensemble(segs: npt.ArrayLike, pre: int, fs: float,
     if x.ndim != 2 or x.shape[0] == 0:
         raise ValueError('time_ensemble needs a non-empty (count, samples) array')
     n = x.shape[0]
-    rng = np.random.default_rng(seed)
-    # each resample's counts of n draws with replacement (a multinomial of n equal cells;
-    # numpy's multinomial draw took 7 ms for 100 resamples of 1000 passages, this 1.5 ms)
-    draws = rng.integers(0, n, size=(s.bootstrap, n)) + n * np.arange(s.bootstrap)[:, None]
-    counts = np.bincount(draws.ravel(), minlength=s.bootstrap * n).reshape(s.bootstrap, n)
+    counts = _bootstrap_counts(n, s.bootstrap, seed)
     kern = np.asarray(spike, dtype=np.float64)
     lo_d, hi_d = pre - int(math.ceil(BOUNCE_SECONDS * fs)) - 8, pre + 4
 
