@@ -195,7 +195,10 @@ def test_estimator_fed_by_a_test_publisher(node, ros_env):
     assert code == 0, log
     assert abs(widths[-1] / 3e-3 - 1) < 0.05, widths
     expected = DiagnosticStatus.ERROR if widths[-1] >= 3e-3 else DiagnosticStatus.WARN
-    assert diag[status + 'Spall estimate'].level == expected
+    last = diag[status + 'Spall estimate']
+    assert last.level == expected, \
+        (f'widths {widths}; {last.message!r}, ' +
+         ', '.join(f'{kv.key}: {kv.value}' for kv in last.values))
 
 
 def _call(node, client, request, tries=4, seconds=5.0):
