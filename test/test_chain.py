@@ -20,6 +20,7 @@ import numpy as np
 from numpy.testing import assert_allclose
 import pytest
 from scipy import signal
+from spall_estimator.detection import kernels
 from spall_estimator.detection.detector import flight_ring
 from spall_estimator.detection.equaliser import BlindEqualiser, decay_ar, resonances
 from spall_estimator.detection.equaliser import EqualiserSettings, StreamResampler
@@ -780,3 +781,21 @@ def test_a_broad_housing_mode_does_not_hide_the_impact_behind_its_overshoot():
     assert 'below_lower_bound' not in e.flags
     assert e.n_passes > 0.9 * 144
     assert_allclose(e.width, 2e-3, rtol=0.05)
+
+
+@pytest.mark.parametrize('order, cutoff, btype', [(2, 500.0, 'highpass'), (4, 8000.0, 'lowpass'),
+                                                  (3, 120.0, 'highpass')])
+def test_compiled_sections_filter_as_scipy_does(order, cutoff, btype):
+    # the equaliser's high-pass by the compiled sections, against scipy's sosfilt: the same
+    # outputs and states to the bit, over blocks that carry the state, at any amplitude
+    rng = np.random.default_rng(order)
+    sos = signal.butter(order, cutoff, btype, fs=51200.0, output='sos')
+    x = rng.normal(size=30_000) * 10.0 ** rng.uniform(-3.0, 3.0, 30_000)
+    zi = zj = np.zeros((sos.shape[0], 2))
+    for a, b in ((0, 1), (1, 12800), (12800, 30_000)):
+        y1, zi = signal.sosfilt(sos, x[a:b], zi=zi)
+        y2, zj = kernels.sos_filter(sos, x[a:b], zj)
+        assert np.array_equal(y1, y2) and np.array_equal(zi, zj)
+    start = zj.copy()
+    kernels.sos_filter(sos, x, zj)
+    assert np.array_equal(zj, start)  # the states given are not changed

@@ -758,7 +758,7 @@ class BlindEqualiser:
             take = min(x.size, self._countdown)
             part, x = x[:take], x[take:]
             self._hist = np.concatenate([self._hist, part])[-self._n_fit:]
-            hp, self._hp_zi = signal.sosfilt(self._hp, part, zi=self._hp_zi)
+            hp, self._hp_zi = kernels.sos_filter(self._hp, part, self._hp_zi)
             self._hp_hist = np.concatenate([self._hp_hist, hp])[-self._n_fit:]
             self._n_in += take
             self._countdown -= take
@@ -812,7 +812,7 @@ class BlindEqualiser:
     def _fit(self) -> bool:
         """Fit the chain to the history; return whether it had decays enough to fit."""
         s = self.settings
-        y = signal.sosfilt(self._hp, self._hist)
+        y = kernels.sos_filter(self._hp, self._hist, np.zeros((self._hp.shape[0], 2)))[0]
         y = y[int(0.005 * self.fs):]  # the filter's start-up transient
         self.tones = np.zeros(0)
         if s.tone_db > 0.0:
