@@ -171,9 +171,12 @@ def test_every_kind_of_bad_frame_is_dropped_and_counted(feed):
     feed.raw([*stamp, 51200.0, 10 ** 6, 1.0, 2.0], offset=3)            # wrong data_offset
     feed.raw([*stamp, 51200.0, 10 ** 6, 1.0, 2.0],
              dims=[MultiArrayDimension(label='x', size=2, stride=2)])  # wrong layout
+    # bytes that are no message at all (the node takes its frames serialized): cut short
+    feed.accel.publish(b'\x00\x01\x00\x00\x02\x00\x00\x00\x08\x00')
+    feed.spin()
     settle(feed)
     stream = feed.values('spall_estimator: Input stream')
-    assert int(stream['Malformed frames']) == 5
+    assert int(stream['Malformed frames']) == 6
     assert feed.diag['spall_estimator: Input stream'].level == DiagnosticStatus.WARN
     # a frame at another sample rate is dropped and counted
     frame = next(feed.frames)

@@ -53,9 +53,10 @@ from spall_estimator.errors import FrameError
 from spall_estimator.estimation.estimator import FLAG_BELOW_BOUND, FLAG_FEW, FLAG_LOW_DETECTION
 from spall_estimator.estimation.estimator import FLAG_NOISE, FLAG_UNRESOLVED, SpallEstimator
 from spall_estimator.estimation.trend import growth_trend
-from spall_estimator.nodes.common import check_update, declare_bearing_node, decode_message
+from spall_estimator.nodes.common import check_update, declare_bearing_node
 from spall_estimator.nodes.common import Placement, spin_node
 from spall_estimator.parameters import ESTIMATOR_DEFAULTS, ESTIMATOR_PARAMS, OPERATING_PARAMS
+from spall_estimator.transport.bags import decode_cdr_frame
 from spall_estimator.transport.history import History, HistoryError, HistoryRow
 from std_msgs.msg import Float64, Float64MultiArray
 
@@ -121,8 +122,10 @@ class SpallEstimatorNode(Node):
         # compile and tabulate before the first frame arrives, so a first burst does not pile
         # up behind it (the speed parameter is the best guess of the operating point)
         self.core.warm_up(c['shaft_speed'])
+        # frames arrive serialized and are decoded as a bag's are (decode_cdr_frame): rclpy's
+        # conversion to a message object cost a third of a point of a core (BENCHMARKS.md)
         self.create_subscription(Float64MultiArray, 'accel', self._on_frame,
-                                 QoSProfile(depth=200, reliability=rel))
+                                 QoSProfile(depth=200, reliability=rel), raw=True)
         self.create_subscription(JointState, 'joint_states', self._on_joint, 10)
         self.width_pub = self.create_publisher(Float64, 'spall/width', 10)
         self.growth_pub = self.create_publisher(Float64, 'spall/growth_rate', 10)
@@ -152,7 +155,7 @@ class SpallEstimatorNode(Node):
         self._last_arrival: float | None = None
         self._speed: tuple[float, float] | None = None  # (stamp s, Hz)
         #: frames received and not yet handled, each with the speed known on arrival
-        self._inbox: list[tuple[Float64MultiArray, tuple[float, float] | None]] = []
+        self._inbox: list[tuple[bytes, tuple[float, float] | None]] = []
         self._inbox_values = 0
         self._joint_missing = False
         self._log_times: dict[str, float] = {}
@@ -283,7 +286,7 @@ class SpallEstimatorNode(Node):
             return None
         return hz
 
-    def _on_frame(self, msg: Float64MultiArray) -> None:
+    def _on_frame(self, data: bytes) -> None:
         # a frame is only noted on arrival, with the shaft speed known then; the frames of
         # a block are decoded and checked together when the block is due, or at the next
         # diagnostics (the block waits for its last frame anyway; one by one, each woken
@@ -291,10 +294,12 @@ class SpallEstimatorNode(Node):
         now = time.monotonic()
         self._arrivals.append(now)
         self._last_arrival = now
-        self._inbox.append((msg, self._speed))
-        self._inbox_values += len(msg.data)
+        self._inbox.append((data, self._speed))
+        self._inbox_values += len(data) // 8
         # as soon as the block may be complete, counting its frames already pending (a
-        # drain at the diagnostics): a frame's values are its samples and its header. A
+        # drain at the diagnostics): a frame's values are its samples and its header, at
+        # most its serialized bytes over 8 (the layout's few bytes more: a drain early by a
+        # frame at most, which leaves an incomplete block pending). A
         # block cut short by a change of speed is seen only at that drain: up to a block
         # late (its passages and widths the same)
         if self._pending_n + self._inbox_values >= BLOCK_SECONDS * self.cfg['sample_rate']:
@@ -304,9 +309,9 @@ class SpallEstimatorNode(Node):
         """Handle the frames noted since the last drain, in their order of arrival."""
         inbox, self._inbox = self._inbox, []
         self._inbox_values = 0
-        for msg, measured in inbox:
+        for data, measured in inbox:
             try:
-                self._handle_frame(msg, measured)
+                self._handle_frame(data, measured)
             except Exception as err:  # noqa: B902 - a bad frame must never stop the node
                 self.internal_errors += 1
                 self._pending.clear()
@@ -315,11 +320,10 @@ class SpallEstimatorNode(Node):
                 self._say('internal', f'frame dropped after an unexpected error: '
                           f'{type(err).__name__}: {err}', True)
 
-    def _handle_frame(self, msg: Float64MultiArray,
-                      measured: tuple[float, float] | None) -> None:
-        """Check one frame and add it to the pending block (``measured``: see _speed)."""
+    def _handle_frame(self, data: bytes, measured: tuple[float, float] | None) -> None:
+        """Check one serialized frame, add it to the pending block (``measured``: _speed)."""
         try:
-            frame = decode_message(msg)
+            frame = decode_cdr_frame(data)
         except FrameError as err:
             self.bad += 1
             self._say('bad', f'dropped a malformed frame: {err}')

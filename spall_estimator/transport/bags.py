@@ -110,6 +110,25 @@ class BadFrame:
 BagItem = Union[ff.AccelFrame, SpeedSample, BadFrame]
 
 
+def decode_cdr_frame(data: bytes | memoryview, msgtype: str = ff.MSGTYPE) -> ff.AccelFrame:
+    """
+    Decode and check one frame from its serialized message, as a bag or a live topic holds it.
+
+    The estimator node takes its frames serialized (a raw subscription) and decodes them
+    here, as the bags' frames are: rclpy's own conversion of a message cost it more.
+
+    :param data: the message's CDR bytes, with their encapsulation header.
+    :param msgtype: its type (the frame format's, ``std_msgs/msg/Float64MultiArray``).
+    :returns: the frame; its samples a view into the decoded array.
+    :raises FrameError: where the bytes are not such a message, or it breaks the format.
+    """
+    try:
+        msg = TYPESTORE.deserialize_cdr(data, msgtype)
+    except Exception as err:  # noqa: B902 - undecodable bytes are a bad frame
+        raise FrameError(f'cannot deserialize: {err}') from err
+    return ff.decode(msg.layout.dim, msg.layout.data_offset, msg.data)
+
+
 def frame_message(frame: ff.AccelFrame) -> Any:
     """
     Build the rosbags ``Float64MultiArray`` of a frame.
@@ -340,12 +359,9 @@ class BagReader:
         for topic, msgtype, stamp, data in self._raw():
             if topic == self.topic:
                 try:
-                    msg = TYPESTORE.deserialize_cdr(data, msgtype)
-                    yield ff.decode(msg.layout.dim, msg.layout.data_offset, msg.data)
+                    yield decode_cdr_frame(data, msgtype)
                 except FrameError as err:
                     yield BadFrame(index, stamp, str(err))
-                except Exception as err:  # noqa: B902 - undecodable bytes are a bad frame
-                    yield BadFrame(index, stamp, f'cannot deserialize: {err}')
                 index += 1
             elif topic == self.speed_topic and msgtype == JOINT_MSGTYPE:
                 try:
