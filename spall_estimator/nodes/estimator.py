@@ -299,9 +299,9 @@ class SpallEstimatorNode(Node):
         # as soon as the block may be complete, counting its frames already pending (a
         # drain at the diagnostics): a frame's values are its samples and its header, at
         # most its serialized bytes over 8 (the layout's few bytes more: a drain early by a
-        # frame at most, which leaves an incomplete block pending). A
-        # block cut short by a change of speed is seen only at that drain: up to a block
-        # late (its passages and widths the same)
+        # frame at most, which leaves an incomplete block pending). A block cut short by a
+        # change of speed is seen only at that drain: up to a block late (its passages and
+        # widths the same)
         if self._pending_n + self._inbox_values >= BLOCK_SECONDS * self.cfg['sample_rate']:
             self._drain()
 
