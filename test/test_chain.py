@@ -26,6 +26,8 @@ from spall_estimator.detection.equaliser import BlindEqualiser, decay_ar, resona
 from spall_estimator.detection.equaliser import EqualiserSettings, StreamResampler
 from spall_estimator.detection.equaliser import machine_tones, remove_tones
 from spall_estimator.estimation.estimator import FLAG_CHAIN, FLAG_DISAGREE, FLAG_SCATTER
+from spall_estimator.detection.equaliser import SYNC_MIN_SHARE
+from spall_estimator.estimation import estimator as estimator_module
 from spall_estimator.estimation.estimator import RING_SHARE, SWITCH_PASSAGES
 from spall_estimator.estimation.estimator import SpallEstimator
 from spall_estimator.estimation.estimator import timing_model
@@ -564,6 +566,41 @@ def test_a_mount_the_noise_hides_from_the_equaliser_flags_the_width(seed):
     e = feed(x + noise, FS)
     assert e.chain_ringing == ()
     assert FLAG_CHAIN not in e.flags
+
+
+def _ensemble_estimate(x, bearing, hz):
+    est = SpallEstimator(bearing, FS, bearing.inner_ring_weight, equaliser=ON)
+    for k in range(0, x.size - 1023, 1024):
+        est.process(x[k:k + 1024], k / FS, hz)
+    return est, est.estimate()
+
+
+@pytest.mark.parametrize('seed', [2, 3])
+def test_an_ensemble_behind_a_hidden_mount_is_timed_with_its_ring_undone(seed, monkeypatch):
+    # a 1.5 mm spall under a 110 kg inner ring at 40 rps behind a 10 kHz mount of damping
+    # 0.05, white noise of std 8.3 m/s^2 (half the impact): the single passages are too few
+    # to trust, the stream's decays show no mode, the tracked impacts' ensemble gives the
+    # width. The average of the impacts' decays rings at the mount, a share of its decay
+    # under SYNC_MIN_SHARE (about 0.29: no flag); timed on the ringing passages the
+    # ensemble takes D a quarter of the ring's period late (+8%), with the ring undone it
+    # times the spall. The flat sensor (in noise it can resolve) has no such ring: the
+    # same width either way
+    bearing = Bearing(inner_mass=110.0)
+    x = BearingSimulator(bearing, 1.5e-3, 40.0, bearing.inner_ring_weight).read(int(5 * FS))
+    noise = np.random.default_rng(seed).normal(0.0, 1.0, x.size)
+    mounted = through_modes(x, FS, [Mode(10000.0, 0.05)]) + 8.3 * noise
+    est, e = _ensemble_estimate(mounted, bearing, 40.0)
+    mode, _, share = est._equaliser.sync_ring
+    assert e.chain_modes == () and e.chain_ringing == ()
+    assert_allclose(mode.frequency, 10000.0, rtol=0.01)
+    assert estimator_module.UNRING_SHARE <= share < SYNC_MIN_SHARE
+    assert e.basis == 'ensemble'
+    assert_allclose(e.width, 1.5e-3, rtol=0.015)
+    flat = _ensemble_estimate(x + 3.0 * noise, bearing, 40.0)[1]
+    assert_allclose(flat.width, 1.5e-3, rtol=0.02)
+    monkeypatch.setattr(estimator_module, 'UNRING_SHARE', math.inf)
+    assert _ensemble_estimate(mounted, bearing, 40.0)[1].width > 1.05 * 1.5e-3
+    assert _ensemble_estimate(x + 3.0 * noise, bearing, 40.0)[1].width == flat.width
 
 
 @pytest.mark.parametrize('seed', [7, 8])

@@ -658,6 +658,11 @@ class BlindEqualiser:
         #: stream showed none: left in the stream (undoing it there took the impacts into
         #: the noise), it marks the chain as not undone
         self.ringing: tuple[ChainMode, ...] = ()
+        #: the strongest light pole pair of the impacts' average at the latest check, with
+        #: the share of the average's decay its ring explains: ``(mode, pole, share)``
+        #: (the pole in the upper half plane, at the stream's rate), None where the check
+        #: found none; kept whatever the share (``ringing`` needs SYNC_MIN_SHARE)
+        self.sync_ring: tuple[ChainMode, complex, float] | None = None
         self._pre = max(int(round(SYNC_PRE_SECONDS * self.fs)), 1)
         self._post = max(int(round(s.segment_seconds * self.fs)), 3 * s.order)
         self._n_check = max(int(round(SYNC_CHECK_SECONDS * self.fs)), 1)
@@ -995,8 +1000,10 @@ class BlindEqualiser:
 
         The segments are averaged aligned on D and one AR model is fitted (covariance
         method) to the average from :data:`SYNC_START_SECONDS` after D; its resonances are
-        selected as the stream's are.
+        selected as the stream's are; the strongest light one is kept in
+        :attr:`sync_ring` whatever the share of the decay it explains.
         """
+        self.sync_ring = None
         if self.sync_count < SYNC_MIN_PASSAGES:
             return []
         s = self.settings
@@ -1040,6 +1047,7 @@ class BlindEqualiser:
         c = np.linalg.lstsq(basis, decay, rcond=None)[0]
         ring = basis[:, :2] @ c[:2]
         share = float(np.sum(ring ** 2) / np.sum((decay - basis[:, 2:] @ c[2:]) ** 2))
+        self.sync_ring = (mode, pole, share)
         return [(mode, pole)] if share >= SYNC_MIN_SHARE else []
 
     def _both_halves(self, pairs: list[tuple[ChainMode, complex]], y: npt.NDArray[np.float64]

@@ -42,6 +42,7 @@ from typing import Iterable, NamedTuple
 
 import numpy as np
 import numpy.typing as npt
+from scipy import signal
 
 from spall_estimator.detection import kernels
 from spall_estimator.detection.detector import DetectorSettings, EventDetector, UNRESOLVED
@@ -50,7 +51,7 @@ from spall_estimator.detection.ensemble import BallPassLine, EnsembleSettings, E
 from spall_estimator.detection.ensemble import ImpactTracker
 from spall_estimator.detection.ensemble import time_ensemble
 from spall_estimator.detection.equaliser import BlindEqualiser, ChainMode, EqualiserSettings
-from spall_estimator.detection.equaliser import StreamResampler
+from spall_estimator.detection.equaliser import inverse_fir, StreamResampler
 from spall_estimator.errors import DomainError
 from spall_estimator.physics import closed_form as cf
 from spall_estimator.physics.bearing import Bearing
@@ -189,6 +190,22 @@ CROSS_SNR = 8.0
 #: impact-to-noise ratio of 9 from 3% to 7% of a core)
 CROSS_SECONDS = 4.0
 CROSS_EVERY = 60.0
+
+#: where the stream's own fit undid no mode but the impacts' average rings with a light pole
+#: pair (:attr:`~spall_estimator.detection.equaliser.BlindEqualiser.sync_ring`) whose ring
+#: explains at least this share of the average's decay, the ensemble is timed again with
+#: that pair undone (its inverse applied to the aligned passages, which stay aligned on the
+#: ringing stream: undone in the stream the ring took the impacts into the noise). Behind a
+#: 10 kHz mount in noise (impact-to-noise ratio 2) the averages gave shares of 0.26-0.31,
+#: under SYNC_MIN_SHARE, and the ringing ensemble timed D a quarter of the ring's period
+#: late (1.5 mm, 110 kg, 40 rps: 154.8 us, +8.0%; undone 132.4 us, +0.3%, the flat sensor's
+#: passages 134.8 us) (BENCHMARKS.md, issue 16) [1]
+UNRING_SHARE = 0.2
+#: the timing with the ring undone stands where its bootstrap agrees with itself: at least
+#: UNRING_AGREE[1] of the resamples within UNRING_AGREE[0] of their median, their robust
+#: spread (interquartile range / 1.349) within the ensemble's ``max_spread`` of the A-to-D
+#: time (the undone impact is less deep, and a few resamples take a later bounce for D) [1]
+UNRING_AGREE = (0.05, 0.9)
 
 #: the rate the detector works at [Hz]: the stream is resampled to it (after the chain's
 #: equalisation, at the stream's own rate), so the detector's time scales, designed and
@@ -935,10 +952,58 @@ class SpallEstimator:
                                    scores=tr.scores(since, near), search=tr.window,
                                    nulls=tr.null_passages(since, near),
                                    rows_timer=self._detector.time_first_impacts)
+            timing = self._unrung(timing, segs)
         ball_pass = self.bearing.ball_pass_frequency_outer(self._speed_hz)
         line = self._line.line_db(ball_pass)
         self._ens = (key, timing, line, self._line.line_amplitude(ball_pass))
         return self._ens[1:]
+
+    def _unrung(self, timing: EnsembleTiming, segs: npt.NDArray[np.float64]
+                ) -> EnsembleTiming:
+        """
+        Time a resolved ensemble again with the ring of the impacts' average undone.
+
+        Only where the stream's fit undid no mode and the average's light pole pair
+        explains at least :data:`UNRING_SHARE` of its decay; the alignment's tests stay
+        those of the ringing passages, the A-to-D time and its bootstrap are the undone
+        ones' where they agree with themselves (:data:`UNRING_AGREE`).
+
+        :param timing: the ensemble's timing on the passages as aligned.
+        :param segs: those passages ``(count, samples)`` [m/s^2].
+        :returns: the timing, its A-to-D time, bootstrap and sharpness from the undone
+            passages where those stand, else ``timing`` itself.
+        """
+        eq = self._equaliser
+        ring = eq.sync_ring
+        if not timing.resolved or ring is None or eq.modes or ring[2] < UNRING_SHARE:
+            return timing
+        tr = self._tracker
+        # the pole at the stream's rate, moved to the rate the passages are at
+        pole = complex(np.exp(complex(np.log(ring[1])) * self.sample_rate / tr.fs))
+        taps = inverse_fir([pole])
+        undone = time_ensemble(signal.lfilter(taps, [1.0], segs, axis=1), tr.pre, tr.fs,
+                               self._detector.time_events, self._tti_window(self._ens_hz),
+                               self._detector.spike_kernel,
+                               self._detector.settings.impact_fraction, tr.settings,
+                               noise=(self._detector.noise or 0.0) * float(np.sqrt(taps @ taps)),
+                               rows_timer=self._detector.time_first_impacts)
+        boot = np.asarray(undone.tti_boot)
+        q1, q2, q3 = np.percentile(boot, [25, 50, 75])
+        near, share = UNRING_AGREE
+        # a ring left in a causal chain delays the impact's extreme, by less than its
+        # period: undone, D comes that much earlier or stays (a sample's jitter either way);
+        # a D later than that is another event
+        step = 1.0 / tr.fs
+        earlier = timing.tti_ad - 1.0 / ring[0].frequency - step <= undone.tti_ad \
+            <= timing.tti_ad + step
+        agrees = (earlier and undone.where == 0
+                  and undone.destress_snr >= tr.settings.destress_snr
+                  and (q3 - q1) / 1.349 <= tr.settings.max_spread * undone.tti_ad
+                  and float(np.mean(np.abs(boot - q2) <= near * q2)) >= share)
+        if not agrees:
+            return timing
+        return replace(timing, tti_ad=undone.tti_ad, tti_boot=undone.tti_boot,
+                       sharpness=undone.sharpness)
 
     def _ensemble_estimate(self, ens: EnsembleTiming, flags: set[str], chain: dict
                            ) -> Estimate:
