@@ -24,10 +24,9 @@ from spall_estimator.detection import kernels
 from spall_estimator.detection.detector import flight_ring
 from spall_estimator.detection.equaliser import BlindEqualiser, decay_ar, resonances
 from spall_estimator.detection.equaliser import EqualiserSettings, StreamResampler
-from spall_estimator.detection.equaliser import machine_tones, remove_tones
-from spall_estimator.estimation.estimator import FLAG_CHAIN, FLAG_DISAGREE, FLAG_SCATTER
-from spall_estimator.detection.equaliser import SYNC_MIN_SHARE
+from spall_estimator.detection.equaliser import machine_tones, remove_tones, SYNC_MIN_SHARE
 from spall_estimator.estimation import estimator as estimator_module
+from spall_estimator.estimation.estimator import FLAG_CHAIN, FLAG_DISAGREE, FLAG_SCATTER
 from spall_estimator.estimation.estimator import RING_SHARE, SWITCH_PASSAGES
 from spall_estimator.estimation.estimator import SpallEstimator
 from spall_estimator.estimation.estimator import timing_model
