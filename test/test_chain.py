@@ -602,6 +602,38 @@ def test_an_ensemble_behind_a_hidden_mount_is_timed_with_its_ring_undone(seed, m
     assert _ensemble_estimate(x + 3.0 * noise, bearing, 40.0)[1].width == flat.width
 
 
+def test_the_ring_a_gentle_inverse_leaves_is_undone_in_the_ensemble(monkeypatch):
+    # a 4.5 mm spall under a 110 kg ring at 20 rps, 2% cage slip, behind a 5 kHz mode of
+    # damping 0.05, white noise of std 3.1 m/s^2 (a ninth of the impact): the stream's fit
+    # finds the mode but undoes it only in part for the noise (its poles moved to a
+    # damping of about 0.11), and the single passages take a later cycle of what is left
+    # for D (+39%). The check's ensemble, timed with the moved poles undone too, disagrees
+    # and, over SWITCH_PASSAGES passages, gives the width; with that left out it does not
+    bearing = Bearing(inner_mass=110.0)
+    sim = BearingSimulator(bearing, 4.5e-3, 20.0, bearing.inner_ring_weight,
+                           sensor=SensorOptions(slip=0.02), seed=4500)
+    frames = list(sim.frames(1024, int(10 * FS) // 1024))
+    x = np.concatenate([f.samples for f in frames])
+    speeds = [f.shaft_hz for f in frames]
+    x = through_modes(x, FS, [Mode(5000.0, 0.05)])
+    x = x + np.random.default_rng(4).normal(0.0, 3.1, x.size)
+
+    def run():
+        est = SpallEstimator(bearing, FS, bearing.inner_ring_weight, window_passes=10_000,
+                             equaliser=ON)
+        for j, k in enumerate(range(0, x.size - 1023, 1024)):
+            est.process(x[k:k + 1024], k / FS, speeds[j])
+        return est, est.estimate()
+
+    est, e = run()
+    assert len(e.chain_modes) == 1 and est._equaliser.den.size > 1
+    assert_allclose(e.chain_modes[0].frequency, 5000.0, rtol=0.1)
+    assert e.basis == 'ensemble' and FLAG_DISAGREE in e.flags
+    assert_allclose(e.width, 4.5e-3, rtol=0.02)
+    monkeypatch.setattr(SpallEstimator, '_unrung', lambda self, timing, segs: timing)
+    assert abs(run()[1].width / 4.5e-3 - 1.0) > 0.1
+
+
 @pytest.mark.parametrize('seed', [7, 8])
 def test_a_broad_mode_the_equaliser_leaves_does_not_split_the_passages(seed):
     # a 4.5 mm spall behind a 5 kHz mode of damping 0.2, noise of a tenth of its impact:

@@ -198,7 +198,8 @@ CROSS_EVERY = 60.0
 #: 10 kHz mount in noise (impact-to-noise ratio 2) the averages gave shares of 0.26-0.31,
 #: under SYNC_MIN_SHARE, and the ringing ensemble timed D a quarter of the ring's period
 #: late (1.5 mm, 110 kg, 40 rps: 154.8 us, +8.0%; undone 132.4 us, +0.3%, the flat sensor's
-#: passages 134.8 us) (BENCHMARKS.md, issue 16) [1]
+#: passages 134.8 us) (BENCHMARKS.md, issue 16) [1]. Where the fit's modes were undone in
+#: part (their poles moved for the noise), the moved poles are undone the same way
 UNRING_SHARE = 0.2
 #: the timing with the ring undone stands where its bootstrap agrees with itself: at least
 #: UNRING_AGREE[1] of the resamples within UNRING_AGREE[0] of their median, their robust
@@ -943,29 +944,45 @@ class SpallEstimator:
         timing = None
         if segs.shape[0] >= 2:
             self._ens_hz = float(1.0 / np.mean(1.0 / tr.speeds(since, near)))
-            timing = time_ensemble(segs, tr.pre, tr.fs, self._detector.time_events,
-                                   self._tti_window(self._ens_hz),
-                                   self._detector.spike_kernel,
-                                   self._detector.settings.impact_fraction, tr.settings,
-                                   noise=self._detector.noise or 0.0,
-                                   scores=tr.scores(since, near), search=tr.window,
-                                   nulls=tr.null_passages(since, near),
-                                   rows_timer=self._detector.time_first_impacts)
-            timing = self._unrung(timing, segs)
+            timing = self._unrung(self._time_passages(
+                segs, 1.0, scores=tr.scores(since, near), search=tr.window,
+                nulls=tr.null_passages(since, near)), segs)
         ball_pass = self.bearing.ball_pass_frequency_outer(self._speed_hz)
         line = self._line.line_db(ball_pass)
         self._ens = (key, timing, line, self._line.line_amplitude(ball_pass))
         return self._ens[1:]
 
+    def _time_passages(self, segs: npt.NDArray[np.float64], noise_gain: float,
+                       **tests) -> EnsembleTiming:
+        """
+        Time A and D on aligned passages read at the ensemble's speed.
+
+        :param segs: the passages ``(count, samples)`` [m/s^2].
+        :param noise_gain: the stream's noise std in them over the detector's [1].
+        :param tests: the alignment's tests (``scores``, ``search``, ``nulls``) of
+            :func:`~spall_estimator.detection.ensemble.time_ensemble`.
+        :returns: the timing.
+        """
+        tr, det = self._tracker, self._detector
+        return time_ensemble(segs, tr.pre, tr.fs, det.time_events,
+                             self._tti_window(self._ens_hz), det.spike_kernel,
+                             det.settings.impact_fraction, tr.settings,
+                             noise=(det.noise or 0.0) * noise_gain,
+                             rows_timer=det.time_first_impacts, **tests)
+
     def _unrung(self, timing: EnsembleTiming, segs: npt.NDArray[np.float64]
                 ) -> EnsembleTiming:
         """
-        Time a resolved ensemble again with the ring of the impacts' average undone.
+        Time a resolved ensemble again with the ring the equaliser left undone.
 
-        Only where the stream's fit undid no mode and the average's light pole pair
-        explains at least :data:`UNRING_SHARE` of its decay; the alignment's tests stay
-        those of the ringing passages, the A-to-D time and its bootstrap are the undone
-        ones' where they agree with themselves (:data:`UNRING_AGREE`).
+        That ring is the average's light pole pair where the stream's fit undid no mode
+        and the pair explains at least :data:`UNRING_SHARE` of the average's decay, or,
+        where the fit's modes were undone only in part (their poles moved to a damping the
+        stream's noise allows, ``BlindEqualiser.den``), the moved poles: the ensemble's
+        noise is down by the square root of its count. The alignment's tests stay those
+        of the ringing passages; the A-to-D time, its bootstrap and the impact's sharpness
+        are the undone ones' where D comes earlier by at most the ring's period and they
+        agree with themselves (:data:`UNRING_AGREE`).
 
         :param timing: the ensemble's timing on the passages as aligned.
         :param segs: those passages ``(count, samples)`` [m/s^2].
@@ -973,24 +990,29 @@ class SpallEstimator:
             passages where those stand, else ``timing`` itself.
         """
         eq = self._equaliser
-        ring = eq.sync_ring
-        if not timing.resolved or ring is None or eq.modes or ring[2] < UNRING_SHARE:
-            return timing
         tr = self._tracker
-        # the pole at the stream's rate, moved to the rate the passages are at
-        pole = complex(np.exp(complex(np.log(ring[1])) * self.sample_rate / tr.fs))
-        taps = inverse_fir([pole])
+        if not timing.resolved:
+            return timing
+        if eq.modes:
+            # the stream's inverse moved the poles for the noise: their ring is left
+            if eq.den.size <= 1:
+                return timing
+            left = [complex(p) for p in np.roots(eq.den) if p.imag > 0.0]
+        else:
+            ring = eq.sync_ring
+            if ring is None or ring[2] < UNRING_SHARE:
+                return timing
+            left = [ring[1]]
+        # the poles at the stream's rate, moved to the rate the passages are at
+        poles = [complex(np.exp(complex(np.log(p)) * self.sample_rate / tr.fs)) for p in left]
+        period = max(2.0 * math.pi / abs(complex(np.log(p)).imag * tr.fs) for p in poles)
+        taps = inverse_fir(poles)
         # the FIR along each passage from rest, in whole columns (lfilter along an axis
         # loops over the rows in Python: 15 ms for 1000 passages)
         rows = taps[0] * segs
         for j in range(1, taps.size):
             rows[:, j:] += taps[j] * segs[:, :-j]
-        undone = time_ensemble(rows, tr.pre, tr.fs,
-                               self._detector.time_events, self._tti_window(self._ens_hz),
-                               self._detector.spike_kernel,
-                               self._detector.settings.impact_fraction, tr.settings,
-                               noise=(self._detector.noise or 0.0) * float(np.sqrt(taps @ taps)),
-                               rows_timer=self._detector.time_first_impacts)
+        undone = self._time_passages(rows, float(np.sqrt(taps @ taps)))
         boot = np.asarray(undone.tti_boot)
         q1, q2, q3 = np.percentile(boot, [25, 50, 75])
         near, share = UNRING_AGREE
@@ -998,7 +1020,7 @@ class SpallEstimator:
         # period: undone, D comes that much earlier or stays (a sample's jitter either way);
         # a D later than that is another event
         step = 1.0 / tr.fs
-        earlier = timing.tti_ad - 1.0 / ring[0].frequency - step <= undone.tti_ad \
+        earlier = timing.tti_ad - period - step <= undone.tti_ad \
             <= timing.tti_ad + step
         agrees = (earlier and undone.where == 0
                   and undone.destress_snr >= tr.settings.destress_snr
