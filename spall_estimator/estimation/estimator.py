@@ -998,6 +998,8 @@ class SpallEstimator:
             if eq.den.size <= 1:
                 return timing
             left = [complex(p) for p in np.roots(eq.den) if p.imag > 0.0]
+            if not left:
+                return timing
         else:
             ring = eq.sync_ring
             if ring is None or ring[2] < UNRING_SHARE:
