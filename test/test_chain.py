@@ -567,7 +567,7 @@ def test_a_mount_the_noise_hides_from_the_equaliser_flags_the_width(seed):
     assert FLAG_CHAIN not in e.flags
 
 
-def _ensemble_estimate(x, bearing, hz):
+def _feed_bearing(x, bearing, hz):
     est = SpallEstimator(bearing, FS, bearing.inner_ring_weight, equaliser=ON)
     for k in range(0, x.size - 1023, 1024):
         est.process(x[k:k + 1024], k / FS, hz)
@@ -588,18 +588,18 @@ def test_an_ensemble_behind_a_hidden_mount_is_timed_with_its_ring_undone(seed, m
     x = BearingSimulator(bearing, 1.5e-3, 40.0, bearing.inner_ring_weight).read(int(5 * FS))
     noise = np.random.default_rng(seed).normal(0.0, 1.0, x.size)
     mounted = through_modes(x, FS, [Mode(10000.0, 0.05)]) + 8.3 * noise
-    est, e = _ensemble_estimate(mounted, bearing, 40.0)
+    est, e = _feed_bearing(mounted, bearing, 40.0)
     mode, _, share = est._equaliser.sync_ring
     assert e.chain_modes == () and e.chain_ringing == ()
     assert_allclose(mode.frequency, 10000.0, rtol=0.01)
     assert estimator_module.UNRING_SHARE <= share < SYNC_MIN_SHARE
     assert e.basis == 'ensemble'
     assert_allclose(e.width, 1.5e-3, rtol=0.015)
-    flat = _ensemble_estimate(x + 3.0 * noise, bearing, 40.0)[1]
+    flat = _feed_bearing(x + 3.0 * noise, bearing, 40.0)[1]
     assert_allclose(flat.width, 1.5e-3, rtol=0.02)
     monkeypatch.setattr(estimator_module, 'UNRING_SHARE', math.inf)
-    assert _ensemble_estimate(mounted, bearing, 40.0)[1].width > 1.05 * 1.5e-3
-    assert _ensemble_estimate(x + 3.0 * noise, bearing, 40.0)[1].width == flat.width
+    assert _feed_bearing(mounted, bearing, 40.0)[1].width > 1.05 * 1.5e-3
+    assert _feed_bearing(x + 3.0 * noise, bearing, 40.0)[1].width == flat.width
 
 
 def test_the_ring_a_gentle_inverse_leaves_is_undone_in_the_ensemble(monkeypatch):
