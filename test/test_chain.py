@@ -46,11 +46,16 @@ FS = 51200.0
 ON = EqualiserSettings(enabled=True)
 
 
-def feed(x, fs, hz=20.0, speeds=None):
-    est = SpallEstimator(B, fs, F, window_passes=10_000, equaliser=ON)
+def feed_estimator(x, fs, hz=20.0, speeds=None, bearing=B, window_passes=10_000):
+    est = SpallEstimator(bearing, fs, bearing.inner_ring_weight, window_passes=window_passes,
+                         equaliser=ON)
     for j, k in enumerate(range(0, x.size - 1023, 1024)):
         est.process(x[k:k + 1024], k / fs, hz if speeds is None else speeds[j])
-    return est.estimate()
+    return est
+
+
+def feed(x, fs, hz=20.0, speeds=None):
+    return feed_estimator(x, fs, hz, speeds).estimate()
 
 
 def test_decay_fit_recovers_two_modes_exactly():
@@ -568,9 +573,8 @@ def test_a_mount_the_noise_hides_from_the_equaliser_flags_the_width(seed):
 
 
 def _feed_bearing(x, bearing, hz):
-    est = SpallEstimator(bearing, FS, bearing.inner_ring_weight, equaliser=ON)
-    for k in range(0, x.size - 1023, 1024):
-        est.process(x[k:k + 1024], k / FS, hz)
+    # the estimator's own window (100 passages), as a node has it
+    est = feed_estimator(x, FS, hz, bearing=bearing, window_passes=100)
     return est, est.estimate()
 
 
@@ -618,20 +622,15 @@ def test_the_ring_a_gentle_inverse_leaves_is_undone_in_the_ensemble(monkeypatch)
     x = through_modes(x, FS, [Mode(5000.0, 0.05)])
     x = x + np.random.default_rng(4).normal(0.0, 3.1, x.size)
 
-    def run():
-        est = SpallEstimator(bearing, FS, bearing.inner_ring_weight, window_passes=10_000,
-                             equaliser=ON)
-        for j, k in enumerate(range(0, x.size - 1023, 1024)):
-            est.process(x[k:k + 1024], k / FS, speeds[j])
-        return est, est.estimate()
-
-    est, e = run()
+    est = feed_estimator(x, FS, speeds=speeds, bearing=bearing)
+    e = est.estimate()
     assert len(e.chain_modes) == 1 and est._equaliser.den.size > 1
     assert_allclose(e.chain_modes[0].frequency, 5000.0, rtol=0.1)
     assert e.basis == 'ensemble' and FLAG_DISAGREE in e.flags
     assert_allclose(e.width, 4.5e-3, rtol=0.02)
     monkeypatch.setattr(SpallEstimator, '_unrung', lambda self, timing, segs: timing)
-    assert abs(run()[1].width / 4.5e-3 - 1.0) > 0.1
+    assert abs(feed_estimator(x, FS, speeds=speeds, bearing=bearing).estimate().width
+               / 4.5e-3 - 1.0) > 0.1
 
 
 @pytest.mark.parametrize('seed', [7, 8])
