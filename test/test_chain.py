@@ -26,6 +26,7 @@ from spall_estimator.detection.equaliser import BlindEqualiser, decay_ar, resona
 from spall_estimator.detection.equaliser import EqualiserSettings, StreamResampler
 from spall_estimator.detection.equaliser import machine_tones, remove_tones, SYNC_MIN_SHARE
 from spall_estimator.estimation import estimator as estimator_module
+from spall_estimator.estimation.estimator import CROSS_SNR
 from spall_estimator.estimation.estimator import FLAG_CHAIN, FLAG_DISAGREE, FLAG_SCATTER
 from spall_estimator.estimation.estimator import RING_SHARE, SWITCH_PASSAGES
 from spall_estimator.estimation.estimator import SpallEstimator
@@ -631,6 +632,33 @@ def test_the_ring_a_gentle_inverse_leaves_is_undone_in_the_ensemble(monkeypatch)
     monkeypatch.setattr(SpallEstimator, '_unrung', lambda self, timing, segs: timing)
     assert abs(feed_estimator(x, FS, speeds=speeds, bearing=bearing).estimate().width
                / 4.5e-3 - 1.0) > 0.1
+
+
+@pytest.mark.parametrize('seed', [1, 2])
+def test_a_ring_left_by_a_gentle_inverse_has_the_ensemble_check_strong_impacts(
+        seed, monkeypatch):
+    # a 0.75 mm spall at 20 rps behind an 8 kHz mode of damping 0.05, white noise of std
+    # 0.41 m/s^2 (a ninth of the impact): the stream's fit finds the mode and undoes it in
+    # part (its poles moved), the impacts stand over CROSS_SNR noise stds, and the single
+    # passages take a cycle of the ring the moved poles leave for D (+44%). Where poles
+    # were moved the ensemble checks the passages however strong their impacts: it
+    # disagrees and, over SWITCH_PASSAGES passages, gives the width
+    x = BearingSimulator(B, 0.75e-3, 20.0, F, seed=seed).read(int(10 * FS))
+    x = through_modes(x, FS, [Mode(8000.0, 0.05)])
+    x = x + np.random.default_rng(seed).normal(0.0, 0.41, x.size)
+    est = feed_estimator(x, FS)
+    e = est.estimate()
+    assert len(e.chain_modes) == 1 and est._equaliser.den.size > 1
+    assert_allclose(e.chain_modes[0].frequency, 8000.0, rtol=0.05)
+    assert est._impact_peak() > CROSS_SNR * est._detector.noise
+    assert e.basis == 'ensemble' and FLAG_DISAGREE in e.flags
+    assert e.n_passes >= SWITCH_PASSAGES
+    assert_allclose(e.width, 0.75e-3, rtol=0.03)
+    # the check only where the impacts are near the noise: the passages, unflagged
+    monkeypatch.setattr(SpallEstimator, '_poles_moved', lambda self: False)
+    e = feed_estimator(x, FS).estimate()
+    assert e.basis == 'passages' and FLAG_DISAGREE not in e.flags
+    assert e.width > 1.3 * 0.75e-3
 
 
 @pytest.mark.parametrize('seed', [7, 8])

@@ -182,7 +182,11 @@ SWITCH_PASSAGES = 256
 #: resolve (FLAG_HELD), at the same load and method (a width is the spall's at any speed)
 HOLD_SECONDS = 30.0
 #: the ensemble checks the single passages while their median impact is under this many
-#: noise stds [1]
+#: noise stds, or wherever the stream's inverse undid its modes only in part (its poles
+#: moved for the noise): behind an 8 kHz mode at an impact-to-noise ratio of 9 the
+#: impacts stood 9.7 stds high and a 0.75 mm spall's passages took a cycle of the ring
+#: the moved poles leave for D (+44%, unflagged until 2026-12-23; the check's ensemble,
+#: timed with those poles undone, +1.9%) [1]
 CROSS_SNR = 8.0
 #: for that check the tracker runs CROSS_SECONDS of every CROSS_EVERY of stream [s]: its
 #: ensemble keeps the passages between (running it throughout took a stream at an
@@ -907,10 +911,15 @@ class SpallEstimator:
         return len(self._found_t) < max(6.0, MIN_DETECTION_RATE * passes)
 
     def _cross_checking(self) -> bool:
-        """Whether the tracker checks the single passages: their impacts near the noise."""
+        """Whether the tracker checks the single passages: weak impacts, or a ring left [bool]."""
         noise = self._detector.noise
         return self._tracker.settings.enabled and bool(noise) and bool(self._window) and \
-            self._impact_peak() < CROSS_SNR * noise
+            (self._poles_moved() or self._impact_peak() < CROSS_SNR * noise)
+
+    def _poles_moved(self) -> bool:
+        """Whether the stream's inverse undid its modes only in part (poles moved) [bool]."""
+        eq = self._equaliser
+        return bool(eq.modes) and eq.den.size > 1
 
     def _line_allows(self, shaft_hz: float) -> bool:
         """Whether the ball-pass line (or too short an envelope to tell) lets the tracker run."""
@@ -995,7 +1004,7 @@ class SpallEstimator:
             return timing
         if eq.modes:
             # the stream's inverse moved the poles for the noise: their ring is left
-            if eq.den.size <= 1:
+            if not self._poles_moved():
                 return timing
             left = [complex(p) for p in np.roots(eq.den) if p.imag > 0.0]
             if not left:
