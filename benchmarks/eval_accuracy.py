@@ -295,7 +295,8 @@ def run_chain_case(case):
         rows.append({'chain': name, 'source': source, 'rate': fs, 'width_mm': width * 1e3,
                      'mass_kg': mass, 'shaft_hz': hz, 'noise': label,
                      'estimate_mm': e.width * 1e3, 'error_pct': 100.0 * (e.width / width - 1.0),
-                     'n_passes': e.n_passes, 'flags': ' '.join(e.flags),
+                     'ci_low_mm': e.ci[0] * 1e3, 'ci_high_mm': e.ci[1] * 1e3,
+                     'basis': e.basis, 'n_passes': e.n_passes, 'flags': ' '.join(e.flags),
                      'modes_hz': ' '.join(f'{m.frequency:.0f}' for m in e.chain_modes),
                      'tones_hz': ' '.join(f'{f:.0f}' for f in e.chain_tones),
                      'sharpness': e.sharpness})

@@ -28,7 +28,7 @@ from spall_estimator.detection.equaliser import machine_tones, remove_tones, SYN
 from spall_estimator.estimation import estimator as estimator_module
 from spall_estimator.estimation.estimator import CROSS_SNR
 from spall_estimator.estimation.estimator import FLAG_CHAIN, FLAG_DISAGREE, FLAG_SCATTER
-from spall_estimator.estimation.estimator import RING_SHARE, SWITCH_PASSAGES
+from spall_estimator.estimation.estimator import RING_SHARE, SCATTER_RATIO, SWITCH_PASSAGES
 from spall_estimator.estimation.estimator import SpallEstimator
 from spall_estimator.estimation.estimator import timing_model
 from spall_estimator.physics.bearing import Bearing
@@ -684,17 +684,27 @@ def test_passages_split_between_flight_and_ring_are_flagged(seed):
     # damping 0.05, which the equaliser does not find, shaft and mesh tones) with noise of
     # 0.5 m/s^2: most passages take the mount's ring after the first impact for A and D,
     # the median reads 0.9 mm, and the 90th percentile A-to-D time is several times the
-    # median: flagged. Clean, the same chain reads 3 mm, no flag.
+    # median: flagged. Clean, the same chain reads 3 mm, its 90th percentile under
+    # SCATTER_RATIO times the median; but two passages in five take the ring there too
+    # (0.92 mm), the median's interval reaches down to them, and that flags it
     fs = 25600.0
     x = BearingSimulator(B, 3e-3, 10.0, F, sample_rate=fs).read(int(2.0 * fs))
     x = through_modes(x, fs, [Mode(10000.0, 0.05)])
     x = x + Tones((1.0, 0.5), 37, (2.0, 1.0, 0.5)).process(x.size, fs, 10.0)
-    e = feed(x, fs, hz=10.0)
-    assert FLAG_SCATTER not in e.flags
+
+    def tail_ratio(est):
+        tti = [p.tti_ad for p in est.passes]
+        return np.percentile(tti, 90) / np.median(tti)
+
+    est = feed_estimator(x, fs, hz=10.0)
+    e = est.estimate()
     assert_allclose(e.width, 3e-3, rtol=0.01)
-    e = feed(x + np.random.default_rng(seed).normal(0.0, 0.5, x.size), fs, hz=10.0)
+    assert tail_ratio(est) < SCATTER_RATIO
+    assert e.ci[0] < 0.35 * e.width and FLAG_SCATTER in e.flags
+    est = feed_estimator(x + np.random.default_rng(seed).normal(0.0, 0.5, x.size), fs, hz=10.0)
+    e = est.estimate()
     assert e.width < 0.5 * 3e-3
-    assert FLAG_SCATTER in e.flags
+    assert tail_ratio(est) > SCATTER_RATIO and FLAG_SCATTER in e.flags
 
 
 @pytest.mark.parametrize('hz', [10.0, 40.0])

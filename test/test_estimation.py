@@ -22,10 +22,13 @@ from conftest import executable, simulate_bag
 import numpy as np
 from numpy.testing import assert_allclose
 import pytest
+from spall_estimator.estimation import estimator as estimator_module
 from spall_estimator.estimation.estimator import _node_speed, _segments, CORNER_WIDTH_FACTOR
+from spall_estimator.estimation.estimator import FLAG_SCATTER, SCATTER_INTERVAL
 from spall_estimator.estimation.estimator import median_interval, SpallEstimator, timing_model
 from spall_estimator.physics import closed_form as cf
 from spall_estimator.physics.bearing import Bearing
+from spall_estimator.simulation.phenomenological import passage_signal
 from spall_estimator.simulation.sensor import SensorOptions
 from spall_estimator.simulation.simulator import BearingSimulator
 
@@ -95,6 +98,38 @@ def run_estimator(bearing, width, hz, load, method='polar-exact', noise=0.0, sec
 
 CASES = [(2e-3, 14.37, 20.0), (1e-3, 40.0, 20.0), (3e-3, 110.0, 40.0), (4.5e-3, 40.0, 10.0),
          (1.5e-3, 14.37, 40.0), (0.75e-3, 14.37, 10.0)]
+
+
+def test_passages_split_between_two_impact_times_are_flagged_not_averaged(monkeypatch):
+    # phenomenological passages (known A and D) alternating between the A-to-D times of a
+    # 2 mm and of a 2.4 mm spall, half each: the median's 95% interval (order statistics
+    # on either side of the middle) holds both, so it spans about 20% of the width, and the
+    # window carries timing_scattered; all passages at the 2 mm time: one population, no
+    # flag, the width within 1% and its interval under SCATTER_INTERVAL
+    tm = timing_model(B, 20.0, F)
+    tad = [float(np.interp(w, tm.widths, tm.tti_ad)) for w in (2e-3, 2.4e-3)]
+    period = 1.0 / B.ball_pass_frequency_outer(20.0)
+
+    def estimate(x):
+        est = SpallEstimator(B, FS, F, window_passes=10_000)
+        for k in range(0, x.size - 1023, 1024):
+            est.process(x[k:k + 1024], k / FS, 20.0)
+        return est.estimate()
+
+    one, _ = passage_signal(FS, 2.0, period, tad[0])
+    e = estimate(one)
+    assert FLAG_SCATTER not in e.flags
+    assert_allclose(e.width, 2e-3, rtol=0.01)
+    assert e.ci[1] - e.ci[0] < SCATTER_INTERVAL * e.width
+    split = passage_signal(FS, 2.0, 2 * period, tad[0])[0] + \
+        passage_signal(FS, 2.0, 2 * period, tad[1], first=2e-3 + period)[0]
+    e = estimate(split)
+    assert e.n_passes > 100 and FLAG_SCATTER in e.flags
+    assert e.ci[0] < 2.05e-3 and e.ci[1] > 2.3e-3
+    # the split is not one a tenth of whose times are SCATTER_RATIO times the median: the
+    # interval is what tells it
+    monkeypatch.setattr(estimator_module, 'SCATTER_INTERVAL', math.inf)
+    assert FLAG_SCATTER not in estimate(split).flags
 
 
 @pytest.mark.parametrize('noise_fraction, mean_bound', [(0.0, 0.02), (0.1, 0.05)])

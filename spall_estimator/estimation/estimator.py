@@ -76,8 +76,10 @@ FLAG_CHAIN = 'chain_not_equalised'
 FLAG_LOW_DETECTION = 'low_detection_rate'
 FLAG_NOISE = 'noise_unresolved'
 #: the window's A-to-D times are not one population: a tenth of them are more than
-#: SCATTER_RATIO times the median (D timed on different events: a chain's ring in the
-#: flight taken for the impact, noise)
+#: SCATTER_RATIO times the median, or the median's 95% interval spans more than
+#: SCATTER_INTERVAL of the width (D timed on different events: a chain's ring in the
+#: flight taken for the impact, a bounce for some passages and the first impact for others,
+#: noise)
 FLAG_SCATTER = 'timing_scattered'
 #: the single passages' median A-to-D time and the ensemble's (the tracked impacts aligned
 #: and averaged, resolved, its impact sharp) differ by more than DISAGREE_SHARE of the
@@ -162,6 +164,15 @@ RING_DAQ_SAMPLES = (8, 3)
 #: none within 10% (BENCHMARKS.md) [1]
 SCATTER_RATIO = 2.5
 SCATTER_MIN_PASSES = 10
+#: a window whose median width's 95% interval spans more than this share of the median
+#: carries FLAG_SCATTER too: the passages do not pin the width to it. A 1 mm spall under
+#: a 110 kg ring at 20 rps splits its passages between the first impact (75 us after A)
+#: and an event 56 us later, about half each: its median read +2.2% or +17.4% by a
+#: passage or two, with an interval of 13-15% either way (the chain grids at 51.2 and
+#: 25.6 kHz: 26 of 83 unflagged runs more than 10% off caught, 54 of 2963 within 5%
+#: flagged, mostly 10 rps in noise with 55-70 passages; the flat and noise grids: 1 and 0)
+#: (BENCHMARKS.md) [1]
+SCATTER_INTERVAL = 0.1
 
 #: relative difference of the single passages' median A-to-D time and the ensemble's
 #: (resolved, its impact sharp) beyond which FLAG_DISAGREE is set (and, see
@@ -813,7 +824,8 @@ class SpallEstimator:
         eq = self._equaliser
         if (eq.fits and not eq.undone) or sharpness < CHAIN_SHARPNESS or ring > RING_SHARE:
             flags.add(FLAG_CHAIN)
-        if len(widths) >= SCATTER_MIN_PASSES and tail > SCATTER_RATIO * tti:
+        if len(widths) >= SCATTER_MIN_PASSES and \
+                (tail > SCATTER_RATIO * tti or hi - lo > SCATTER_INTERVAL * med):
             flags.add(FLAG_SCATTER)
         if len(widths) >= 6 and self._speed_hz > 0:
             span = self._window[-1].t_d - self._window[0].t_d
