@@ -463,7 +463,10 @@ def test_a_growing_spall_and_a_history_that_survives_sigkill(node, ros_env, tmp_
         before = len(rows)
         rates.clear()
         est = start('estimator', ros_env, *history)
-        assert spin_until(node, lambda: len(rates) >= 2, 30)
+        # the resumed trend publishes its rate before the restarted node has found the
+        # simulator's frames (on a loaded machine, seconds): wait for new estimates too
+        assert spin_until(node, lambda: len(rates) >= 2 and len(read_history(path)) > before,
+                          30)
         status = diag['spall_estimator: Spall estimate']
     finally:
         stop(sim)
