@@ -169,9 +169,9 @@ SCATTER_MIN_PASSES = 10
 #: a 110 kg ring at 20 rps splits its passages between the first impact (75 us after A)
 #: and an event 56 us later, about half each: its median read +2.2% or +17.4% by a
 #: passage or two, with an interval of 13-15% either way (the chain grids at 51.2 and
-#: 25.6 kHz: 26 of 83 unflagged runs more than 10% off caught, 54 of 2963 within 5%
-#: flagged, mostly 10 rps in noise with 55-70 passages; the flat and noise grids: 1 and 0)
-#: (BENCHMARKS.md) [1]
+#: 25.6 kHz: of 2963 unflagged passage-based runs, 26 of the 83 more than 10% off caught
+#: and 54 within 5% flagged, mostly 10 rps in noise with 55-70 passages; the flat table
+#: at 51.2 kHz 1, the noise grids 0) (BENCHMARKS.md) [1]
 SCATTER_INTERVAL = 0.1
 
 #: relative difference of the single passages' median A-to-D time and the ensemble's
