@@ -661,6 +661,28 @@ def test_a_ring_left_by_a_gentle_inverse_has_the_ensemble_check_strong_impacts(
     assert e.width > 1.3 * 0.75e-3
 
 
+def test_a_check_ensemble_as_sharp_as_the_passages_is_evidence_against_them():
+    # phenomenological passages of a 1 mm spall (their 10 us impacts broader than the
+    # general model's) at 20 rps behind an 8 kHz mode of damping 0.05, noise of a ninth of
+    # the impact: the mode is found and its poles moved, the passages take the ring left
+    # for D (+6.5%, window sharpness 0.686). The check's ensemble, timed with the moved
+    # poles undone, is right but just under the detector's 0.7 (0.698): as sharp as the
+    # passages it checks, it counts against them (the width its, flagged)
+    tm = timing_model(B, 20.0, F)
+    tad = float(np.interp(1e-3, tm.widths, tm.tti_ad))
+    x, _ = passage_signal(FS, 10.0, 1.0 / B.ball_pass_frequency_outer(20.0), tad,
+                          modes=(Mode(8000.0, 0.05),), seed=1)
+    x = x + np.random.default_rng(1).normal(0.0, 0.44, x.size)
+    est = feed_estimator(x, FS)
+    e = est.estimate()
+    check = est._ensemble()[0]
+    assert len(e.chain_modes) == 1 and est._equaliser.den.size > 1
+    assert check.sharpness < est._detector.settings.impact_sharpness
+    assert e.basis == 'ensemble' and FLAG_DISAGREE in e.flags
+    assert_allclose(e.width, 1e-3, rtol=0.01)
+    assert_allclose(e.tti_ad, tad, rtol=0.01)
+
+
 @pytest.mark.parametrize('seed', [7, 8])
 def test_a_broad_mode_the_equaliser_leaves_does_not_split_the_passages(seed):
     # a 4.5 mm spall behind a 5 kHz mode of damping 0.2, noise of a tenth of its impact:

@@ -838,10 +838,16 @@ class SpallEstimator:
         if trusted and self._cross_checking():
             # impacts near the noise: the tracked impacts' ensemble checks the single
             # passages; an ensemble whose impact is not sharp was smeared by the chain, and
-            # is no evidence against them
+            # is no evidence against them, unless it is as sharp as they are (and over
+            # CHAIN_SHARPNESS): behind a mode undone in part, broad impacts (the pheno
+            # source's) gave passages of 0.66-0.69 a ring cycle late (+6-9%, unflagged
+            # until 2026-12-23) and an ensemble, timed with the moved poles undone, of
+            # 0.69-0.70, right
             check = self._ensemble()[0]
-            if check is not None and check.resolved and \
-                    check.sharpness >= self._detector.settings.impact_sharpness and \
+            need = self._detector.settings.impact_sharpness
+            if math.isfinite(sharpness):
+                need = min(need, max(sharpness, CHAIN_SHARPNESS))
+            if check is not None and check.resolved and check.sharpness >= need and \
                     abs(check.tti_ad - tti) > DISAGREE_SHARE * tti:
                 flags.add(FLAG_DISAGREE)
             else:
