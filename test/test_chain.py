@@ -14,6 +14,7 @@
 
 """The measurement chain (simulation) and its blind equaliser (detection), issue 12."""
 
+import cmath
 import math
 
 import numpy as np
@@ -22,6 +23,7 @@ import pytest
 from scipy import signal
 from spall_estimator.detection import kernels
 from spall_estimator.detection.detector import flight_ring
+from spall_estimator.detection.equaliser import ar_spectrum_db, pole_pairs, WEAK_PEAK_DB
 from spall_estimator.detection.equaliser import BlindEqualiser, decay_ar, resonances
 from spall_estimator.detection.equaliser import EqualiserSettings, StreamResampler
 from spall_estimator.detection.equaliser import machine_tones, remove_tones, SYNC_MIN_SHARE
@@ -57,6 +59,28 @@ def feed_estimator(x, fs, hz=20.0, speeds=None, bearing=B, window_passes=10_000)
 
 def feed(x, fs, hz=20.0, speeds=None):
     return feed_estimator(x, fs, hz, speeds).estimate()
+
+
+def test_pole_pairs_are_the_model_s_poles_and_the_thresholds_split_them():
+    # an AR model made of two analogue modes' sampled poles: each pair gives back its
+    # mode's natural frequency and damping, and its peak is the AR spectrum's at the damped
+    # frequency over the median of that spectrum from 0 to fs/2; the strong pair (3 kHz,
+    # 0.03) passes min_peak_db, the weak one (14 kHz, 0.1, 3.9 dB) only the weak selection
+    modes = ((3000.0, 0.03), (14000.0, 0.1))
+    poles = [cmath.exp(2 * math.pi * f * complex(-z, math.sqrt(1 - z * z)) / FS)
+             for f, z in modes]
+    a = np.real(np.poly(poles + [p.conjugate() for p in poles]))
+    pairs = sorted(pole_pairs(a, FS, ON), key=lambda mp: mp[0].frequency)
+    assert_allclose([m.frequency for m, _ in pairs], [f for f, _ in modes], rtol=1e-9)
+    assert_allclose([m.damping for m, _ in pairs], [z for _, z in modes], rtol=1e-9)
+    median = np.median(ar_spectrum_db(a, FS, np.linspace(0.0, FS / 2, 1025)))
+    for (m, p), (f, z) in zip(pairs, modes):
+        expected = ar_spectrum_db(a, FS, [f * math.sqrt(1 - z * z)])[0] - median
+        assert_allclose(m.peak_db, expected, atol=1e-9)
+    strong, weak = pairs
+    assert strong[0].peak_db >= ON.min_peak_db > weak[0].peak_db >= WEAK_PEAK_DB
+    assert resonances(a, FS, ON) == resonances(a, FS, ON, pairs=pairs) == [strong]
+    assert resonances(a, FS, ON, WEAK_PEAK_DB, pairs) == [weak]
 
 
 def test_decay_fit_recovers_two_modes_exactly():

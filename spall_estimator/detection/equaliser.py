@@ -85,7 +85,7 @@ import numpy as np
 import numpy.typing as npt
 from scipy import linalg, ndimage, signal
 from spall_estimator.detection import kernels
-from spall_estimator.detection.detector import hann, mad
+from spall_estimator.detection.detector import hann, mad, median
 
 
 #: a pole pair at least this damped is a resonance only with a peak of BROAD_PEAK_DB [1]:
@@ -285,8 +285,50 @@ def ar_spectrum_db(a: npt.ArrayLike, fs: float, freqs: npt.ArrayLike
     return -20.0 * np.log10(np.maximum(np.abs(h), 1e-300))
 
 
+def pole_pairs(a: npt.ArrayLike, fs: float, settings: EqualiserSettings
+               ) -> list[tuple[ChainMode, complex]]:
+    """
+    Give every pole pair of an AR model in the band and damping range of the chain's modes.
+
+    Each with its peak over the median of the AR spectrum (``ChainMode.peak_db``), not
+    yet held against any threshold: :func:`resonances` selects from them, twice for the
+    same model where the weak pairs are wanted too (one root finding, one spectrum).
+
+    :param a: prediction-error filter.
+    :param fs: sample rate [Hz].
+    :param settings: the band (``min_hz``, ``max_fraction``) and damping range.
+    :returns: ``(mode, pole)`` for each pair (the pole in the upper half plane), in the
+        order of the roots.
+    """
+    a = np.asarray(a, dtype=np.float64)
+    pairs = []
+    for p in np.roots(a):
+        if p.imag <= 0.0 or abs(p) >= 1.0:
+            continue
+        s = complex(np.log(p)) * fs
+        wn = abs(s)
+        zeta = -s.real / wn
+        f_d = abs(s.imag) / (2.0 * math.pi)
+        if not (settings.min_hz <= f_d <= settings.max_fraction * fs):
+            continue
+        if not settings.min_damping <= zeta < settings.max_damping:
+            continue
+        pairs.append((wn / (2.0 * math.pi), zeta, f_d, complex(p)))
+    if not pairs:
+        return []
+    # the spectrum on 1025 frequencies from 0 to fs/2, by one FFT, for its median (an odd
+    # count: the partition's middle is numpy's median); the peaks at the pairs' damped
+    # frequencies in one evaluation
+    spectrum = -20.0 * np.log10(np.maximum(np.abs(np.fft.rfft(a, 2048)), 1e-300))
+    peaks = ar_spectrum_db(a, fs, [f_d for _, _, f_d, _ in pairs]) - median(spectrum)
+    return [(ChainMode(f_n, zeta, float(peak)), p)
+            for (f_n, zeta, _, p), peak in zip(pairs, peaks.tolist())]
+
+
 def resonances(a: npt.ArrayLike, fs: float, settings: EqualiserSettings,
-               peak_db: float | None = None) -> list[tuple[ChainMode, complex]]:
+               peak_db: float | None = None,
+               pairs: list[tuple[ChainMode, complex]] | None = None
+               ) -> list[tuple[ChainMode, complex]]:
     """
     Find the pole pairs of an AR model that are resonances of the chain.
 
@@ -296,30 +338,18 @@ def resonances(a: npt.ArrayLike, fs: float, settings: EqualiserSettings,
     :param peak_db: None: a pair's peak must reach ``min_peak_db`` (or
         :data:`BROAD_PEAK_DB` for a broad pair); a number: pairs from this peak up to
         those thresholds, only [dB] (the weak ones, see :data:`WEAK_PEAK_DB`).
+    :param pairs: the model's :func:`pole_pairs`, where already found; None: found here.
     :returns: ``(mode, pole)`` for each kept pair (the pole in the upper half plane).
     """
-    a = np.asarray(a, dtype=np.float64)
-    # the spectrum on 1025 frequencies from 0 to fs/2, by one FFT
-    spectrum = -20.0 * np.log10(np.maximum(np.abs(np.fft.rfft(a, 2048)), 1e-300))
-    median = float(np.median(spectrum))
+    if pairs is None:
+        pairs = pole_pairs(a, fs, settings)
     kept = []
-    for p in np.roots(a):
-        if p.imag <= 0.0 or abs(p) >= 1.0:
-            continue
-        s = complex(np.log(p)) * fs
-        wn = abs(s)
-        zeta = -s.real / wn
-        f_n = wn / (2.0 * math.pi)
-        f_d = abs(s.imag) / (2.0 * math.pi)
-        if not (settings.min_hz <= f_d <= settings.max_fraction * fs):
-            continue
-        if not settings.min_damping <= zeta < settings.max_damping:
-            continue
-        peak = float(ar_spectrum_db(a, fs, [f_d])[0]) - median
-        floor = settings.min_peak_db if zeta < BROAD_DAMPING else BROAD_PEAK_DB
+    for mode, pole in pairs:
+        peak = mode.peak_db
+        floor = settings.min_peak_db if mode.damping < BROAD_DAMPING else BROAD_PEAK_DB
         if (peak < floor) if peak_db is None else not peak_db <= peak < floor:
             continue
-        kept.append((ChainMode(f_n, zeta, peak), complex(p)))
+        kept.append((mode, pole))
     # a pole pair within min_spacing of a stronger one is the model splitting that mode
     # (seen at 25.6 kHz: 5.0 kHz, damping 0.05, beside 5.66 kHz, 0.11): keep the stronger
     kept.sort(key=lambda mp: -mp[0].peak_db)
@@ -947,8 +977,9 @@ class BlindEqualiser:
         mode rings the same after every impact, the bearing's own dynamics do not.
         """
         s = self.settings
-        found = resonances(a, self.fs, s)
-        weak = [mp for mp in resonances(a, self.fs, s, WEAK_PEAK_DB)
+        pairs = pole_pairs(a, self.fs, s)
+        found = resonances(a, self.fs, s, pairs=pairs)
+        weak = [mp for mp in resonances(a, self.fs, s, WEAK_PEAK_DB, pairs)
                 if mp[0].frequency <= WEAK_MAX_FRACTION * self.fs
                 and all(abs(mp[0].frequency / m.frequency - 1.0) > s.min_spacing
                         for m, _ in found)]
@@ -1063,8 +1094,9 @@ class BlindEqualiser:
         fits = [decay_ar(part, self.fs, s) for part in (y[:half], y[half:])]
         if any(f is None for f in fits):
             return []
-        halves = [[m for m, _ in resonances(f, self.fs, s)
-                   + resonances(f, self.fs, s, WEAK_PEAK_DB)] for f in fits]
+        each = [pole_pairs(f, self.fs, s) for f in fits]
+        halves = [[m for m, _ in resonances(f, self.fs, s, pairs=p)
+                   + resonances(f, self.fs, s, WEAK_PEAK_DB, p)] for f, p in zip(fits, each)]
         df, dz = WEAK_AGREEMENT
 
         def near(m: ChainMode, others: list[ChainMode]) -> list[ChainMode]:
