@@ -73,6 +73,9 @@ CHAINS.update({
     'housing_3_6_11k': {'modes': (Mode(3000.0, 0.02), Mode(6000.0, 0.05), Mode(11000.0, 0.03))},
     'mount_10k_gear': {'modes': (Mode(10000.0, 0.05),), 'gear': (37, (2.0, 1.0, 0.5)),
                        'shaft': (1.0, 0.5)},
+    # a motor drive beside the bearing: an 8 kHz PWM carrier with sidebands at 2 and 4
+    # times the electrical frequency of a 4-pole-pair motor, behind a 10 kHz mount
+    'mount_10k_pwm': {'modes': (Mode(10000.0, 0.05),), 'pwm': (8000.0, (3.0, 1.5, 0.6), 4)},
     'slip_1pct': {'slip': 0.01},
     'slip_2pct': {'slip': 0.02, 'modes': (Mode(5000.0, 0.05),)},
     'drift_3pct': {'drift': 0.03, 'slip': 0.01},
@@ -106,9 +109,9 @@ HONEST = ('chain_not_equalised', 'low_detection_rate', 'timing_scattered',
 
 
 def with_tones(x, fs, hz, chain):
-    """Return the signal with the chain's shaft and gear-mesh tones added."""
+    """Return the signal with the chain's shaft, gear-mesh and PWM tones added."""
     teeth, amps = chain.get('gear', (0, ()))
-    tones = Tones(chain.get('shaft', ()), teeth, amps)
+    tones = Tones(chain.get('shaft', ()), teeth, amps, *chain.get('pwm', (0.0, (), 2)))
     return x + tones.process(x.size, fs, hz) if tones.active else x
 
 

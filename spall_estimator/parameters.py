@@ -239,6 +239,13 @@ SIMULATOR_PARAMS: tuple[ParamSpec, ...] = (
     ParamSpec('sensor.gear.harmonics', FloatArray, "Amplitudes of the gear mesh's 1st, "
               '2nd, ... harmonic [m/s^2]; [0.0] for none.', minimum=0.0, maximum=1e4,
               read_only=True),
+    ParamSpec('sensor.pwm.carrier', float, "A motor drive's PWM carrier frequency [Hz]; 0 for "
+              'none.', minimum=0.0, maximum=1e6, read_only=True),
+    ParamSpec('sensor.pwm.amplitudes', FloatArray, 'Amplitudes of the PWM carrier, then of '
+              'each pair of its sidebands at +-2, +-4, ... times the electrical frequency '
+              '[m/s^2]; [0.0] for none.', minimum=0.0, maximum=1e4, read_only=True),
+    ParamSpec('sensor.pwm.pole_pairs', int, "The motor's pole pairs: its electrical frequency "
+              'is pole pairs x shaft speed [1].', minimum=1, maximum=100, read_only=True),
     ParamSpec('sensor.slip', float, "Standard deviation of the cage's random speed factor, "
               'drawn anew each ball-pass period: the passages are spaced randomly by this '
               'fraction of the period [1].', minimum=0.0, maximum=0.2, read_only=True),
@@ -312,6 +319,8 @@ SIMULATOR_DEFAULTS = {'sample_rate': 51200.0, 'frame_size': 1024, 'spall.width':
                       'sensor.modes.gains': [1.0], 'sensor.modes.warm_shift': 0.0,
                       'sensor.modes.warm_seconds': 60.0, 'sensor.shaft_harmonics': [0.0],
                       'sensor.gear.teeth': 0, 'sensor.gear.harmonics': [0.0],
+                      'sensor.pwm.carrier': 0.0, 'sensor.pwm.amplitudes': [0.0],
+                      'sensor.pwm.pole_pairs': 2,
                       'sensor.slip': 0.0,
                       'sensor.speed_drift': 0.0, 'sensor.drift_seconds': 2.0,
                       'hardware_id': 'simulated_bearing'}

@@ -38,7 +38,7 @@ from spall_estimator.simulation.chain import Mode, ModeFilter, SpeedSchedule, th
 from spall_estimator.simulation.chain import Tones
 from spall_estimator.simulation.chain import warmed
 from spall_estimator.simulation.phenomenological import passage_signal
-from spall_estimator.simulation.sensor import SensorOptions
+from spall_estimator.simulation.sensor import sensor_options, SensorOptions
 from spall_estimator.simulation.simulator import BearingSimulator
 
 B = Bearing()
@@ -362,6 +362,44 @@ def test_machine_tones_are_told_from_the_impacts_own_lines():
     assert machine_tones(y - sum(a * np.sin(2 * math.pi * f * t + 1.0) for f, a in
                                  zip(mesh, (0.02, 0.01, 0.005))),
                          FS, FS / 711, 20.0, 50.0, (500.0, 0.4 * FS)).size == 0
+
+
+def test_a_pwm_carrier_beside_a_high_harmonic_is_a_tone():
+    # a motor drive's PWM carrier at 8 kHz with sidebands at +-160 and +-320 Hz beside
+    # impacts exactly periodic at 72.01 Hz: the carrier lies 7.1 Hz (3.5 bins) from the
+    # 111th harmonic, 0.09% of its frequency. Each of the five lines is found, steady where
+    # the impacts' lines are not; none of the impacts' lines is
+    n = int(0.5 * FS)
+    fs_bin = FS / n
+    y = impact_train(n, 711, Mode(10000.0, 0.05))
+    t = np.arange(n) / FS
+    pwm = ((8000.0, 0.05), (7840.0, 0.02), (8160.0, 0.02), (7680.0, 0.01), (8320.0, 0.01))
+    for f, amp in pwm:
+        y = y + amp * np.sin(2 * math.pi * f * t + f / 1000.0)
+    found = machine_tones(y, FS, FS / 711, 20.0, 50.0, (500.0, 0.4 * FS))
+    assert_allclose(found, sorted(f for f, _ in pwm), atol=0.01 * fs_bin)
+
+
+def test_a_pwm_carrier_as_strong_as_the_impacts_leaves_the_width():
+    # the general model's 2 mm spall with a PWM carrier at 8 kHz and its sidebands (a
+    # 4-pole-pair motor on the shaft: +-2 and +-4 times 80 Hz) as strong as the stream's
+    # highest sample: the equaliser names the five lines as tones (not a mode) and takes
+    # them out of the stream, and the width is that of the stream without them, within
+    # 0.2% (before: an 8 kHz "mode", no passage found)
+    fs = 51200.0
+    x = BearingSimulator(B, 2e-3, 20.0, F, sample_rate=fs).read(int(2.0 * fs))
+    t = np.arange(x.size) / fs
+    peak = float(np.abs(x).max())
+    carrier = sum(a * np.cos(2 * math.pi * (8000.0 + k * 80.0) * t + k)
+                  for k, a in ((0, 1.0), (2, 0.5), (-2, 0.5), (4, 0.2), (-4, 0.2)))
+    clean = feed_estimator(x, fs)
+    est = feed_estimator(x + peak * carrier, fs)
+    e = est.estimate()
+    assert_allclose(est._equaliser.tones, [7680.0, 7840.0, 8000.0, 8160.0, 8320.0], atol=1.0)
+    assert e.chain_modes == ()
+    assert e.n_passes >= 0.9 * clean.estimate().n_passes
+    assert_allclose(e.width, clean.estimate().width, rtol=2e-3)
+    assert_allclose(e.width, 2e-3, rtol=0.01)
 
 
 def test_a_tone_is_subtracted_and_its_neighbours_kept():
@@ -853,6 +891,26 @@ def test_tones_are_the_configured_harmonics():
     assert np.abs(high).max() == 0.0
 
 
+def test_pwm_tones_are_the_carrier_and_its_sidebands():
+    # a 4-pole-pair motor at 20 rps (electrical 80 Hz) on a drive switching at 8 kHz: the
+    # carrier at 8 kHz and sidebands at 8000 +- 160 and +- 320 Hz, each with its amplitude;
+    # they move with the shaft's speed, the carrier does not
+    tones = Tones(pwm_hz=8000.0, pwm_amplitudes=(2.0, 1.0, 0.4), pole_pairs=4)
+    x = tones.process(51200, FS, 20.0)
+    spec = np.abs(np.fft.rfft(x)) * 2 / x.size
+    lines = {7680: 0.4, 7840: 1.0, 8000: 2.0, 8160: 1.0, 8320: 0.4}
+    assert_allclose([spec[f] for f in lines], list(lines.values()), rtol=1e-3)
+    assert_allclose(np.sum(spec > 0.01), 5)
+    at_25 = Tones(pwm_hz=8000.0, pwm_amplitudes=(2.0, 1.0), pole_pairs=4).process(51200, FS, 25.0)
+    spec = np.abs(np.fft.rfft(at_25)) * 2 / at_25.size
+    assert_allclose([spec[7800], spec[8000], spec[8200]], [1.0, 2.0, 1.0], rtol=1e-3)
+    opts = sensor_options({'sensor.pwm.carrier': 8000.0, 'sensor.pwm.amplitudes': [2.0, 1.0],
+                           'sensor.pwm.pole_pairs': 4})
+    assert (opts.pwm_hz, opts.pwm_amplitudes, opts.pole_pairs) == (8000.0, (2.0, 1.0), 4)
+    with pytest.raises(ValueError, match='pole_pairs'):
+        SensorOptions(pwm_hz=8000.0, pwm_amplitudes=(1.0,), pole_pairs=0)
+
+
 def test_bad_chain_settings_are_refused():
     with pytest.raises(ValueError, match='damping'):
         Mode(5000.0, 0.0)
@@ -872,7 +930,6 @@ def test_bad_chain_settings_are_refused():
 
 def test_chain_parameters_are_checked_and_built():
     from spall_estimator.parameters import SIMULATOR_PARAMS
-    from spall_estimator.simulation.sensor import sensor_options
     spec = {s.name: s for s in SIMULATOR_PARAMS}['sensor.modes.frequencies']
     assert spec.check([5000.0, 9000.0]) is None
     assert 'decimal point' in spec.check([5000])

@@ -74,6 +74,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help='teeth of a gear on the shaft (mesh = N x shaft speed)')
     parser.add_argument('--gear-harmonics', type=_amplitudes, default=(), metavar='A1,A2,..',
                         help="amplitudes of the gear mesh's harmonics [m/s^2]")
+    parser.add_argument('--pwm-carrier', type=non_negative_float, default=0.0, metavar='HZ',
+                        help="a motor drive's PWM carrier frequency [Hz] (default none)")
+    parser.add_argument('--pwm-amplitudes', type=_amplitudes, default=(), metavar='A0,A1,..',
+                        help='amplitudes of the carrier, then of its sidebands at +-2, +-4, '
+                        '... times the electrical frequency [m/s^2]')
+    parser.add_argument('--pole-pairs', type=positive_int, default=2, metavar='N',
+                        help="the motor's pole pairs (electrical frequency = N x shaft speed; "
+                        'default 2)')
     parser.add_argument('--slip', type=non_negative_float, default=0.0, metavar='F',
                         help="std of the cage's random speed factor per ball-pass period "
                         '(0.01 for 1%%)')
@@ -120,6 +128,9 @@ def chain_parameters(args: argparse.Namespace) -> dict:
             'sensor.shaft_harmonics': list(args.shaft_harmonics),
             'sensor.gear.teeth': args.gear_teeth,
             'sensor.gear.harmonics': list(args.gear_harmonics),
+            'sensor.pwm.carrier': args.pwm_carrier,
+            'sensor.pwm.amplitudes': list(args.pwm_amplitudes),
+            'sensor.pwm.pole_pairs': args.pole_pairs,
             'sensor.slip': args.slip, 'sensor.speed_drift': args.speed_drift,
             'sensor.drift_seconds': args.drift_seconds}
 

@@ -168,6 +168,10 @@ class EqualiserSettings:
         spectrum within ``tone_background_hz`` [dB] that are not harmonics of the
         ball-pass frequency (the impacts' own lines); 0 keeps them.
     :param tone_background_hz: half width of the band a line is measured against [Hz].
+    :param tone_notch_hz: the tones the latest fit found are also taken out of the
+        equalised stream, each by a notch this wide (-3 dB) [Hz]: a motor drive's PWM
+        carrier and its sidebands as strong as the impacts raised the detector's noise
+        level until no passage was found; 0 leaves them in the stream.
     :param rolloff: where the modes' poles are undone in full, also restore their
         roll-off towards the Nyquist frequency (:func:`rolloff_gain`) [bool].
     """
@@ -196,6 +200,7 @@ class EqualiserSettings:
     wiener_seconds: float = 2.5e-3
     tone_db: float = 20.0
     tone_background_hz: float = 50.0
+    tone_notch_hz: float = 4.0
     rolloff: bool = True
 
 
@@ -485,11 +490,20 @@ def rolloff_gain(modes: tuple[ChainMode, ...] | list[ChainMode], fs: float,
     return 1.0 + (gain - 1.0) * fade
 
 
-#: a line within this many frequency bins of a ball-pass harmonic is the impacts' own [1]
+#: a line within this many frequency bins of a ball-pass harmonic is the impacts' own [1];
+#: one further off is told by its steadiness (TONE_STEADY) alone. Until 2026-12-23 a line
+#: within 0.3% of a harmonic was the impacts' own too (the cage's mean slip moves the
+#: harmonics): at 8 kHz and 20 rps that is two thirds of all frequencies, and a PWM
+#: carrier 8 Hz (4 bins) beside a harmonic, steady to 0.003 where the impacts' lines are
+#: at 0.46-9, was fitted as an 8 kHz mode instead (2 mm read -4.3% with the carrier at a
+#: tenth of the impact, -6.7% at 0.3, unflagged) (BENCHMARKS.md)
 TONE_COMB_BINS = 1.5
-#: or within this fraction of its frequency (the ball-pass frequency is known from the
-#: speed and the kinematics only to the cage's mean slip) [1]
-TONE_COMB_FRACTION = 0.003
+#: searches for tones per fit, each on the record without the tones found before [1]
+TONE_PASSES = 3
+#: each notch that takes a tone out of the stream is first run over this much of the
+#: stream before it (from rest), so that it starts without a transient: a 4 Hz notch's
+#: transient decays by exp(-pi 4 Hz t), 2e-3 in 0.5 s [s]
+TONE_NOTCH_WARM_SECONDS = 0.5
 #: golden-section steps refining a tone's frequency (0.618 ** 16: 5e-4 of a bin) [1]
 TONE_SEARCH_STEPS = 16
 #: window of the envelope that tells the quiet samples between the impacts [s]
@@ -510,15 +524,22 @@ def _sinusoid(y: npt.NDArray[np.float64], fs: float, f: float,
     """
     Fit ``a cos + b sin`` at ``f`` [Hz] to ``y`` by weighted least squares.
 
+    By the two normal equations (the weighted cosine and sine are all but orthogonal
+    between 500 Hz and 0.4 of the rate: well conditioned), not a general least-squares
+    solver: the golden-section search calls this some 18 times a tone and fit, and a
+    PWM carrier with four sidebands took 0.47 s of a 20 s stream's 0.71 s that way.
+
     :returns: the weighted energy left [(m/s^2)^2] and the fitted sinusoid [m/s^2].
     """
     phase = 2.0 * math.pi * f / fs * np.arange(y.size)
-    basis = np.column_stack([np.cos(phase), np.sin(phase)])
-    root = np.sqrt(weights)
-    coef = linalg.lstsq(basis * root[:, None], y * root, check_finite=False)[0]
-    part = basis @ coef
-    left = (y - part) * root
-    return float(np.dot(left, left)), part
+    cos, sin = np.cos(phase), np.sin(phase)
+    wc, ws = weights * cos, weights * sin
+    cs = float(np.dot(wc, sin))
+    gram = np.array([[float(np.dot(wc, cos)), cs], [cs, float(np.dot(ws, sin))]])
+    coef = np.linalg.solve(gram, [float(np.dot(wc, y)), float(np.dot(ws, y))])
+    part = coef[0] * cos + coef[1] * sin
+    left = y - part
+    return float(np.dot(weights * left, left)), part
 
 
 def machine_tones(y: npt.ArrayLike, fs: float, ball_pass_hz: float | None, min_db: float,
@@ -575,7 +596,7 @@ def machine_tones(y: npt.ArrayLike, fs: float, ball_pass_hz: float | None, min_d
     freqs = (tops + shift) * df
     k = np.round(freqs / ball_pass_hz)
     off = np.abs(freqs - k * ball_pass_hz)
-    tones = ~((k >= 1) & (off <= np.maximum(TONE_COMB_BINS * df, TONE_COMB_FRACTION * freqs)))
+    tones = ~((k >= 1) & (off <= TONE_COMB_BINS * df))
     # steady: the line's amplitude on the quiet samples (each window's spectrum at the
     # line's bin over the window's sum) is that on all of them
     env = ndimage.maximum_filter1d(np.abs(y), max(int(TONE_QUIET_SECONDS * fs), 1))
@@ -681,6 +702,10 @@ class BlindEqualiser:
         self.delay = int(round(0.5 * s.wiener_seconds * self.fs)) if s.enabled else 0
         #: machine tones removed before the latest fit [Hz]
         self.tones = np.zeros(0)
+        #: the notches that take them out of the stream (second-order sections), for the
+        #: tones ``_notched`` [Hz]
+        self._notch = np.zeros((0, 6))
+        self._notched = np.zeros(0)
         #: ball-pass frequency of the outer race last given [Hz], None if never
         self.ball_pass_hz: float | None = None
         self.fits = 0
@@ -723,6 +748,8 @@ class BlindEqualiser:
         self._hp_zi = np.zeros((self._hp.shape[0], 2))
         self._hp_hist = np.zeros(0)               # the latest of them high-passed
         self._pending: list[float] = []           # impacts whose segment is not in yet
+        self._notch_zi = np.zeros((self._notch.shape[0], 2))
+        self._pre_notch = np.zeros(0)             # the latest outputs before the notches
 
     @property
     def noise_gain(self) -> float:
@@ -812,12 +839,45 @@ class BlindEqualiser:
                     out.append(self._apply(np.concatenate(self._held)))
                     self._held = []
         self._collect()
+        if out:
+            out = [self._without_tones(np.concatenate(out))]
         if self._primed and not self.modes and not self.ringing:
             self._check -= n_in
             if self._check <= 0:
                 self._check = self._n_check
                 self.ringing = tuple(m for m, _ in self._sync_modes())
         return np.concatenate(out) if out else np.zeros(0)
+
+    def _without_tones(self, y: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
+        """
+        Take the latest fit's tones out of equalised samples, by a notch each.
+
+        A new set of tones gets new notches, their state that of notches run over the
+        stream's last :data:`TONE_NOTCH_WARM_SECONDS` (no transient).
+
+        :param y: equalised acceleration [m/s^2], consecutive with the previous call.
+        :returns: the same without the tones [m/s^2].
+        """
+        bw = self.settings.tone_notch_hz
+        tones = self.tones if bw > 0.0 else np.zeros(0)
+        if not np.array_equal(tones, self._notched):
+            self._notched = tones.copy()
+            rows = []
+            for f in tones.tolist():
+                if 0.0 < f < 0.5 * self.fs:
+                    b, a = signal.iirnotch(f, f / bw, self.fs)
+                    rows.append(np.concatenate([b, a]))
+            self._notch = np.array(rows).reshape(-1, 6)
+            self._notch_zi = np.zeros((self._notch.shape[0], 2))
+            if self._notch.size and self._pre_notch.size:
+                self._notch_zi = kernels.sos_filter(self._notch, self._pre_notch,
+                                                    self._notch_zi)[1]
+        keep = int(round(TONE_NOTCH_WARM_SECONDS * self.fs))
+        self._pre_notch = np.concatenate([self._pre_notch, y])[-keep:]
+        if not self._notch.size:
+            return y
+        out, self._notch_zi = kernels.sos_filter(self._notch, y, self._notch_zi)
+        return out
 
     def _apply(self, x: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
         if self.taps.size == 1 and self.den.size == 1:
@@ -853,10 +913,19 @@ class BlindEqualiser:
         if s.tone_db > 0.0:
             # steady tones fit as undamped modes and their inverse cuts the impacts'
             # spectrum there (a 37-tooth gear mesh: issue 12); the fit sees them subtracted
-            self.tones = machine_tones(y, self.fs, self.ball_pass_hz, s.tone_db,
-                                       s.tone_background_hz,
-                                       (s.fit_highpass_hz, s.max_fraction * self.fs))
-            y = remove_tones(y, self.fs, self.tones)
+            # again on what is left, while that finds more: a line beside a far stronger
+            # one (a PWM carrier's sidebands, 40 dB under it) looks unsteady until the
+            # strong one is gone (its leakage through the quiet samples' ragged window)
+            for _ in range(TONE_PASSES):
+                more = machine_tones(y, self.fs, self.ball_pass_hz, s.tone_db,
+                                     s.tone_background_hz,
+                                     (s.fit_highpass_hz, s.max_fraction * self.fs))
+                more = np.array([f for f in more.tolist()
+                                 if not np.any(np.abs(self.tones - f) < 1.5 * self.fs / y.size)])
+                if not more.size:
+                    break
+                y = remove_tones(y, self.fs, more)
+                self.tones = np.sort(np.concatenate([self.tones, more]))
         poles: list[complex] = []
         modes: list[ChainMode] = []
         candidates: list[tuple[ChainMode, complex]] = []

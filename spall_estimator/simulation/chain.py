@@ -23,7 +23,9 @@ The measurement chain of a real machine, between the outer ring and the data.
   A mount that warms drifts in frequency: every mode's frequency approaches
   ``f (1 + shift)`` exponentially with a thermal time constant (:func:`warmed`).
 - **Machine tones**: harmonics of the shaft speed and of a gear mesh (teeth times the
-  shaft speed), phase-continuous through speed changes.
+  shaft speed), phase-continuous through speed changes; and a motor drive's PWM carrier
+  (a fixed frequency, the drive's clock) with its sidebands at twice, four times, ... the
+  motor's electrical frequency (pole pairs times the shaft speed) on either side.
 - **Cage slip**: the cage's speed differs from its kinematic value by a random factor
   that changes every ball-pass period (a standard deviation of ``slip``), so the
   passages are spaced randomly by that fraction of the period; the tachometer does not
@@ -202,15 +204,21 @@ def through_modes(x: npt.ArrayLike, fs: float, modes: tuple[Mode, ...] | list[Mo
 
 class Tones:
     """
-    Shaft and gear-mesh harmonics, phase-continuous when the speed changes.
+    Shaft, gear-mesh and PWM tones, phase-continuous when the speed changes.
 
     :param shaft_amplitudes: amplitude of the shaft's 1st, 2nd, ... harmonic [m/s^2].
     :param gear_teeth: teeth of the gear on the shaft (mesh frequency = teeth x shaft
         speed) [1]; 0 for no gear.
     :param gear_amplitudes: amplitude of the mesh's 1st, 2nd, ... harmonic [m/s^2].
+    :param pwm_hz: a motor drive's PWM carrier frequency [Hz]; 0 for none.
+    :param pwm_amplitudes: amplitude of the carrier, then of each of its sidebands at
+        ``+-2 k`` times the electrical frequency, k = 1, 2, ... [m/s^2].
+    :param pole_pairs: the motor's pole pairs (electrical frequency = pole pairs x shaft
+        speed) [1].
     """
 
-    def __init__(self, shaft_amplitudes=(), gear_teeth: int = 0, gear_amplitudes=()) -> None:
+    def __init__(self, shaft_amplitudes=(), gear_teeth: int = 0, gear_amplitudes=(),
+                 pwm_hz: float = 0.0, pwm_amplitudes=(), pole_pairs: int = 2) -> None:
         orders = [(k + 1.0, a) for k, a in enumerate(shaft_amplitudes) if a]
         if gear_teeth > 0:
             orders += [(gear_teeth * (k + 1.0), a) for k, a in enumerate(gear_amplitudes) if a]
@@ -219,11 +227,20 @@ class Tones:
         # fixed, distinct starting phases (deterministic)
         self._phase0 = 2.0 * math.pi * ((np.arange(self.orders.size) * 0.618034) % 1.0)
         self._rev = 0.0  # shaft angle [rev]
+        # the PWM lines: (shaft orders of their offset from the carrier, amplitude)
+        pwm = [(0.0, pwm_amplitudes[0])] if pwm_hz > 0.0 and len(pwm_amplitudes) else []
+        for k, a in enumerate(tuple(pwm_amplitudes)[1:] if pwm else (), start=1):
+            pwm += [(2.0 * k * pole_pairs, a), (-2.0 * k * pole_pairs, a)]
+        self.pwm_hz = float(pwm_hz)
+        self._pwm = np.array([o for o, a in pwm if a])
+        self._pwm_amplitudes = np.array([a for _, a in pwm if a])
+        self._pwm_phase0 = 2.0 * math.pi * ((np.arange(self._pwm.size) * 0.381966) % 1.0)
+        self._t = 0.0    # stream time [s]
 
     @property
     def active(self) -> bool:
         """Whether any tone is configured [bool]."""
-        return bool(self.orders.size)
+        return bool(self.orders.size or self._pwm.size)
 
     def process(self, n: int, fs: float, shaft_hz: float) -> npt.NDArray[np.float64]:
         """
@@ -236,10 +253,20 @@ class Tones:
             filter removes, are left out.
         """
         rev = self._rev + shaft_hz / fs * np.arange(n)
+        t = self._t + np.arange(n) / fs
         self._rev += shaft_hz / fs * n
+        self._t += n / fs
         ang = 2.0 * math.pi * np.outer(rev, self.orders) + self._phase0
         passed = np.where(self.orders * shaft_hz < 0.45 * fs, self.amplitudes, 0.0)
-        return np.sin(ang) @ passed
+        out = np.sin(ang) @ passed
+        if self._pwm.size:
+            # the carrier at the drive's clock, each sideband's offset at the shaft's angle
+            ang = 2.0 * math.pi * (np.outer(t, np.full(self._pwm.size, self.pwm_hz))
+                                   + np.outer(rev, self._pwm)) + self._pwm_phase0
+            freqs = self.pwm_hz + self._pwm * shaft_hz
+            passed = np.where((freqs > 0.0) & (freqs < 0.45 * fs), self._pwm_amplitudes, 0.0)
+            out = out + np.cos(ang) @ passed
+        return out
 
 
 class SpeedSchedule:

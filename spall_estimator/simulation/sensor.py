@@ -107,6 +107,11 @@ class SensorOptions:
     :param shaft_harmonics: amplitudes of the shaft speed's 1st, 2nd, ... harmonic [m/s^2].
     :param gear_teeth: teeth of a gear on the shaft [1]; 0 for none.
     :param gear_harmonics: amplitudes of the gear mesh's 1st, 2nd, ... harmonic [m/s^2].
+    :param pwm_hz: a motor drive's PWM carrier frequency [Hz]; 0 for none.
+    :param pwm_amplitudes: amplitude of the carrier, then of its sidebands at +-2, +-4, ...
+        times the electrical frequency [m/s^2].
+    :param pole_pairs: the motor's pole pairs (electrical frequency = pole pairs x shaft
+        speed) [1].
     :param slip: std of the cage's random speed factor per ball-pass period [1].
     :param speed_drift: relative std of the shaft speed's slow random drift [1].
     :param drift_seconds: correlation time of the drift [s].
@@ -124,6 +129,9 @@ class SensorOptions:
     shaft_harmonics: tuple[float, ...] = ()
     gear_teeth: int = 0
     gear_harmonics: tuple[float, ...] = ()
+    pwm_hz: float = 0.0
+    pwm_amplitudes: tuple[float, ...] = ()
+    pole_pairs: int = 2
     slip: float = 0.0
     speed_drift: float = 0.0
     drift_seconds: float = 2.0
@@ -132,7 +140,8 @@ class SensorOptions:
 
     def __post_init__(self) -> None:
         """Reject negative or non-finite settings."""
-        for name in ('noise_std', 'resonance_hz', 'resonance_damping', 'slip', 'speed_drift'):
+        for name in ('noise_std', 'resonance_hz', 'resonance_damping', 'slip', 'speed_drift',
+                     'pwm_hz'):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0.0):
                 raise ValueError(f'sensor {name} must be a non-negative number, got {value!r}')
@@ -147,7 +156,9 @@ class SensorOptions:
             raise ValueError(f'sensor warm_seconds must be positive, got {self.warm_seconds!r}')
         if self.gear_teeth < 0:
             raise ValueError(f'sensor gear_teeth must be non-negative, got {self.gear_teeth!r}')
-        for name in ('shaft_harmonics', 'gear_harmonics'):
+        if self.pole_pairs < 1:
+            raise ValueError(f'sensor pole_pairs must be at least 1, got {self.pole_pairs!r}')
+        for name in ('shaft_harmonics', 'gear_harmonics', 'pwm_amplitudes'):
             if not all(math.isfinite(v) for v in getattr(self, name)):
                 raise ValueError(f'sensor {name} must be finite amplitudes')
         if self.slip > 0.2 or self.speed_drift > 0.2:
@@ -192,6 +203,9 @@ def sensor_options(values: Mapping[str, Any]) -> SensorOptions:
         shaft_harmonics=tuple(float(v) for v in values.get('sensor.shaft_harmonics', ())),
         gear_teeth=int(values.get('sensor.gear.teeth', 0)),
         gear_harmonics=tuple(float(v) for v in values.get('sensor.gear.harmonics', ())),
+        pwm_hz=float(values.get('sensor.pwm.carrier', 0.0)),
+        pwm_amplitudes=tuple(float(v) for v in values.get('sensor.pwm.amplitudes', ())),
+        pole_pairs=int(values.get('sensor.pwm.pole_pairs', 2)),
         slip=float(values.get('sensor.slip', 0.0)),
         speed_drift=float(values.get('sensor.speed_drift', 0.0)),
         drift_seconds=float(values.get('sensor.drift_seconds', 2.0)),

@@ -205,7 +205,8 @@ class BearingSimulator:
             if not warm < self.sample_rate * self.oversample / 2.0:
                 raise ValueError(f'mode {m.frequency:g} Hz reaches {warm:g} Hz once warm, over '
                                  f'{self.sample_rate * self.oversample / 2.0:g} Hz')
-        self._tones = Tones(sens.shaft_harmonics, sens.gear_teeth, sens.gear_harmonics)
+        self._tones = Tones(sens.shaft_harmonics, sens.gear_teeth, sens.gear_harmonics,
+                            sens.pwm_hz, sens.pwm_amplitudes, sens.pole_pairs)
         self._schedule = SpeedSchedule(bearing.ball_pass_frequency_outer(shaft_hz), sens.slip,
                                        sens.speed_drift, sens.drift_seconds, seed)
         #: the speed a tachometer on the shaft reads now [Hz] (the drift, not the slip)
