@@ -706,6 +706,7 @@ class BlindEqualiser:
         #: tones ``_notched`` [Hz]
         self._notch = np.zeros((0, 6))
         self._notched = np.zeros(0)
+        self._warm_samples = max(int(round(TONE_NOTCH_WARM_SECONDS * self.fs)), 1)
         #: ball-pass frequency of the outer race last given [Hz], None if never
         self.ball_pass_hz: float | None = None
         self.fits = 0
@@ -749,7 +750,10 @@ class BlindEqualiser:
         self._hp_hist = np.zeros(0)               # the latest of them high-passed
         self._pending: list[float] = []           # impacts whose segment is not in yet
         self._notch_zi = np.zeros((self._notch.shape[0], 2))
-        self._pre_notch = np.zeros(0)             # the latest outputs before the notches
+        # the latest outputs before the notches, at least TONE_NOTCH_WARM_SECONDS of them
+        # (joined only when new notches are warmed on them)
+        self._pre_notch: deque[npt.NDArray[np.float64]] = deque()
+        self._pre_notch_n = 0
 
     @property
     def noise_gain(self) -> float:
@@ -869,11 +873,13 @@ class BlindEqualiser:
                     rows.append(np.concatenate([b, a]))
             self._notch = np.array(rows).reshape(-1, 6)
             self._notch_zi = np.zeros((self._notch.shape[0], 2))
-            if self._notch.size and self._pre_notch.size:
-                self._notch_zi = kernels.sos_filter(self._notch, self._pre_notch,
-                                                    self._notch_zi)[1]
-        keep = int(round(TONE_NOTCH_WARM_SECONDS * self.fs))
-        self._pre_notch = np.concatenate([self._pre_notch, y])[-keep:]
+            if self._notch.size and self._pre_notch:
+                last = np.concatenate(self._pre_notch)[-self._warm_samples:]
+                self._notch_zi = kernels.sos_filter(self._notch, last, self._notch_zi)[1]
+        self._pre_notch.append(y)
+        self._pre_notch_n += y.size
+        while self._pre_notch_n - self._pre_notch[0].size >= self._warm_samples:
+            self._pre_notch_n -= self._pre_notch.popleft().size
         if not self._notch.size:
             return y
         out, self._notch_zi = kernels.sos_filter(self._notch, y, self._notch_zi)
