@@ -926,8 +926,10 @@ class BlindEqualiser:
                 more = machine_tones(y, self.fs, self.ball_pass_hz, s.tone_db,
                                      s.tone_background_hz,
                                      (s.fit_highpass_hz, s.max_fraction * self.fs))
+                # (a line within TONE_COMB_BINS of one found is that one's remainder)
+                near = TONE_COMB_BINS * self.fs / y.size
                 more = np.array([f for f in more.tolist()
-                                 if not np.any(np.abs(self.tones - f) < 1.5 * self.fs / y.size)])
+                                 if not np.any(np.abs(self.tones - f) < near)])
                 if not more.size:
                     break
                 y = remove_tones(y, self.fs, more)
