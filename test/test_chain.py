@@ -380,22 +380,28 @@ def test_a_pwm_carrier_beside_a_high_harmonic_is_a_tone():
     assert_allclose(found, sorted(f for f, _ in pwm), atol=0.01 * fs_bin)
 
 
-def test_a_pwm_carrier_as_strong_as_the_impacts_leaves_the_width():
-    # the general model's 2 mm spall with a PWM carrier at 8 kHz and its sidebands (a
-    # 4-pole-pair motor on the shaft: +-2 and +-4 times 80 Hz) as strong as the stream's
-    # highest sample: the equaliser names the five lines as tones (not a mode) and takes
-    # them out of the stream, and the width is that of the stream without them, within
-    # 0.2% (before: an 8 kHz "mode", no passage found)
+@pytest.mark.parametrize('carrier, share, lines', [
+    (8000.0, 1.0, [7680.0, 7840.0, 8000.0, 8160.0, 8320.0]),
+    # above the modes' band (0.4 of the rate), within the DAQ's (0.45); 22320 Hz lies on
+    # the 310th ball-pass harmonic and is left as the impacts' own
+    (22000.0, 0.3, [21680.0, 21840.0, 22000.0, 22160.0])])
+def test_a_pwm_carrier_leaves_the_width(carrier, share, lines):
+    # the general model's 2 mm spall with a PWM carrier and its sidebands (a 4-pole-pair
+    # motor on the shaft: +-2 and +-4 times 80 Hz), the carrier a share of the stream's
+    # highest sample: the equaliser names the lines as tones (not a mode) and takes them
+    # out of the stream, and the width is that of the stream without them, within 0.2%
+    # (before 2026-12-23 the 8 kHz carrier fitted as a mode and no passage was found;
+    # before 2026-12-24 the 22 kHz one was not looked for: half the passages, flagged)
     fs = 51200.0
     x = BearingSimulator(B, 2e-3, 20.0, F, sample_rate=fs).read(int(2.0 * fs))
     t = np.arange(x.size) / fs
-    peak = float(np.abs(x).max())
-    carrier = sum(a * np.cos(2 * math.pi * (8000.0 + k * 80.0) * t + k)
-                  for k, a in ((0, 1.0), (2, 0.5), (-2, 0.5), (4, 0.2), (-4, 0.2)))
+    peak = share * float(np.abs(x).max())
+    drive = sum(a * np.cos(2 * math.pi * (carrier + k * 80.0) * t + k)
+                for k, a in ((0, 1.0), (2, 0.5), (-2, 0.5), (4, 0.2), (-4, 0.2)))
     clean = feed_estimator(x, fs)
-    est = feed_estimator(x + peak * carrier, fs)
+    est = feed_estimator(x + peak * drive, fs)
     e = est.estimate()
-    assert_allclose(est._equaliser.tones, [7680.0, 7840.0, 8000.0, 8160.0, 8320.0], atol=1.0)
+    assert_allclose(est._equaliser.tones, lines, atol=1.0)
     assert e.chain_modes == ()
     assert e.n_passes >= 0.9 * clean.estimate().n_passes
     assert_allclose(e.width, clean.estimate().width, rtol=2e-3)

@@ -500,6 +500,11 @@ def rolloff_gain(modes: tuple[ChainMode, ...] | list[ChainMode], fs: float,
 TONE_COMB_BINS = 1.5
 #: searches for tones per fit, each on the record without the tones found before [1]
 TONE_PASSES = 3
+#: tones are looked for up to this fraction of the rate: the DAQ's passband, above the
+#: modes' band (max_fraction), since a tone there reaches the detector too (a drive
+#: switching at 22 kHz, sampled at 51.2 kHz: 72 of 138 passages found, flagged, until
+#: 2026-12-24) [1]
+TONE_MAX_FRACTION = 0.45
 #: each notch that takes a tone out of the stream is first run over this much of the
 #: stream before it (from rest), so that it starts without a transient: a 4 Hz notch's
 #: transient decays by exp(-pi 4 Hz t), 2e-3 in 0.5 s [s]
@@ -925,7 +930,7 @@ class BlindEqualiser:
             for _ in range(TONE_PASSES):
                 more = machine_tones(y, self.fs, self.ball_pass_hz, s.tone_db,
                                      s.tone_background_hz,
-                                     (s.fit_highpass_hz, s.max_fraction * self.fs))
+                                     (s.fit_highpass_hz, TONE_MAX_FRACTION * self.fs))
                 # (a line within TONE_COMB_BINS of one found is that one's remainder)
                 near = TONE_COMB_BINS * self.fs / y.size
                 more = np.array([f for f in more.tolist()
