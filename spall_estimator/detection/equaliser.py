@@ -446,10 +446,13 @@ def zero_phase_fir(gain: npt.ArrayLike, half: int) -> npt.NDArray[np.float64]:
 ROLLOFF_MAX_GAIN = 4.0
 #: largest rise of the stream's robust spread (its noise) the correction may cause [1]
 ROLLOFF_MAX_RISE = 1.1
+#: the DAQ's passband, as a fraction of the sample rate: above it its anti-aliasing filter
+#: leaves only noise [1]
+DAQ_PASSBAND = 0.45
 #: band of the roll-off correction, as fractions of the sample rate [1]: in full up to
 #: the first, faded out (raised cosine) by the second, where the DAQ's anti-aliasing
 #: filter leaves only noise
-ROLLOFF_BAND = (0.4, 0.45)
+ROLLOFF_BAND = (0.4, DAQ_PASSBAND)
 
 
 def rolloff_gain(modes: tuple[ChainMode, ...] | list[ChainMode], fs: float,
@@ -502,9 +505,9 @@ TONE_COMB_BINS = 1.5
 TONE_PASSES = 3
 #: tones are looked for up to this fraction of the rate: the DAQ's passband, above the
 #: modes' band (max_fraction), since a tone there reaches the detector too (a drive
-#: switching at 22 kHz, sampled at 51.2 kHz: 72 of 138 passages found, flagged, until
+#: switching at 22 kHz, sampled at 51.2 kHz: 77 of 138 passages found, flagged, until
 #: 2026-12-24) [1]
-TONE_MAX_FRACTION = 0.45
+TONE_MAX_FRACTION = DAQ_PASSBAND
 #: each notch that takes a tone out of the stream is first run over this much of the
 #: stream before it (from rest), so that it starts without a transient: a 4 Hz notch's
 #: transient decays by exp(-pi 4 Hz t), 2e-3 in 0.5 s [s]

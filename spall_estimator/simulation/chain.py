@@ -261,8 +261,8 @@ class Tones:
         out = np.sin(ang) @ passed
         if self._pwm.size:
             # the carrier at the drive's clock, each sideband's offset at the shaft's angle
-            ang = 2.0 * math.pi * (np.outer(t, np.full(self._pwm.size, self.pwm_hz))
-                                   + np.outer(rev, self._pwm)) + self._pwm_phase0
+            ang = 2.0 * math.pi * (self.pwm_hz * t[:, None] + np.outer(rev, self._pwm)) \
+                + self._pwm_phase0
             freqs = self.pwm_hz + self._pwm * shaft_hz
             passed = np.where((freqs > 0.0) & (freqs < 0.45 * fs), self._pwm_amplitudes, 0.0)
             out = out + np.cos(ang) @ passed
