@@ -25,7 +25,8 @@ import pytest
 from spall_estimator.estimation import estimator as estimator_module
 from spall_estimator.estimation.estimator import _node_speed, _segments, CORNER_WIDTH_FACTOR
 from spall_estimator.estimation.estimator import FLAG_SCATTER, SCATTER_INTERVAL
-from spall_estimator.estimation.estimator import median_interval, SpallEstimator, timing_model
+from spall_estimator.estimation.estimator import median_interval, RELOAD_WIDTH_FACTOR
+from spall_estimator.estimation.estimator import SpallEstimator, timing_model
 from spall_estimator.physics import closed_form as cf
 from spall_estimator.physics.bearing import Bearing
 from spall_estimator.simulation.phenomenological import passage_signal
@@ -203,6 +204,36 @@ def test_a_flight_too_short_to_time_is_bounded_by_the_corner_not_the_lower_bound
     assert 'flight_unresolved' in e.flags and 'below_lower_bound' not in e.flags
     assert_allclose(e.width, CORNER_WIDTH_FACTOR * bound, rtol=1e-3)
     assert e.ci[0] <= 0.75e-3 <= e.ci[1] == e.width
+
+
+def test_an_impact_the_daq_takes_away_leaves_a_bound_not_the_re_loading_s_width():
+    """
+    1.5 mm under the 110 kg ring at 40 rps, sampled at 25.6 kHz.
+
+    At 51.2 kHz the impact is a spike a sample long and the width reads within 3%. At
+    25.6 kHz the DAQ's anti-aliasing takes that spike; what is left after A is the broad
+    trough of the re-loading, 119 us later: 2.12 mm (+41%) as a width. The estimate is
+    then an upper limit, at most what the passages read (under RELOAD_WIDTH_FACTOR lower
+    bounds), whose interval from 0 holds the width, while 2 mm at the same rate, whose
+    impact the DAQ passes, keeps its width.
+    """
+    bearing = Bearing(inner_mass=110.0)
+    load = 110.0 * bearing.gravity
+    bound = RELOAD_WIDTH_FACTOR * timing_model(bearing, 40.0, load).lower_bound
+    for fs, width, bounded in ((51200.0, 1.5e-3, False), (25600.0, 1.5e-3, True),
+                               (25600.0, 2e-3, False)):
+        x = BearingSimulator(bearing, width, 40.0, load, sample_rate=fs).read(int(1.0 * fs))
+        est = SpallEstimator(bearing, fs, load, window_passes=100000)
+        for k in range(0, x.size - 1023, 1024):
+            est.process(x[k:k + 1024], k / fs, 40.0)
+        e = est.estimate()
+        if bounded:
+            assert 'flight_unresolved' in e.flags, e
+            assert width < e.width < bound
+            assert e.ci[0] == 0.0 and e.ci[1] == e.width
+        else:
+            assert 'flight_unresolved' not in e.flags, (fs, e)
+            assert_allclose(e.width, width, rtol=0.03)
 
 
 def test_impact_after_a_sharp_de_stress_onset():

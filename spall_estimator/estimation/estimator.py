@@ -64,7 +64,9 @@ FLAG_BELOW_BOUND = 'below_lower_bound'
 #: no flight is resolved (each spike after A is a re-loading corner, or no impact is seen
 #: at all after the de-stresses): the width is at most the corner width,
 #: CORNER_WIDTH_FACTOR times the lower bound, not the lower bound itself (a spall 13% over
-#: it flies 14 us, and in noise its impact may not show)
+#: it flies 14 us, and in noise its impact may not show). Also where the passages timed
+#: the broad trough of the re-loading after an impact the chain did not pass
+#: (RELOAD_SHARPNESS): at most the width the passages read
 FLAG_UNRESOLVED = 'flight_unresolved'
 FLAG_BEYOND_FLOOR = 'beyond_floor_limit'
 FLAG_SPEED_MISSING = 'speed_missing'
@@ -242,6 +244,19 @@ SPEED_RANGE_HZ = (0.5, 500.0)
 #: the bound, while a sensor resonating at 6 kHz or below turns the impacts of wider
 #: spalls into spikes as broad
 CORNER_WIDTH_FACTOR = 1.7
+#: a window whose passages' median sharpness is from RELOAD_SHARPNESS up to CHAIN_SHARPNESS
+#: (blunt as the broad trough of a ball's re-loading, not as an impact smeared by a low
+#: mode, 0.35-0.5), whose passages are one regular population and whose width is under
+#: RELOAD_WIDTH_FACTOR lower bounds timed that trough after an impact the chain did not
+#: pass: at 25.6 kHz the DAQ's anti-aliasing takes the spike of a ball that barely flies (a
+#: sample long at 51.2 kHz), and D lands on the re-loading, 80-200 us later (1 mm / 40 kg
+#: and 1.5 mm / 110 kg at 40 rps read 1.44 and 2.12 mm, sharpness 0.55 and 0.52). The
+#: estimate is then ``flight_unresolved``: at most the width read, the upper end of its
+#: 95% interval (D is the re-loading after the impact, or the impact itself, blunted: the
+#: phenomenological source's impacts at 25.6 kHz read 0.59-0.6 and their widths within
+#: 1%) (BENCHMARKS.md) [1]
+RELOAD_SHARPNESS = 0.5
+RELOAD_WIDTH_FACTOR = 2.5
 
 
 def _segments(bearing: Bearing, shaft_hz: float, load: float, width: float
@@ -675,6 +690,11 @@ class SpallEstimator:
         model = self._model(shaft_hz)
         return min(CORNER_WIDTH_FACTOR * model.lower_bound, model.floor_width)
 
+    def _reload_width(self, shaft_hz: float) -> float:
+        """Give the widest spall whose re-loading passages may time (RELOAD_WIDTH_FACTOR) [m]."""
+        model = self._model(shaft_hz)
+        return min(RELOAD_WIDTH_FACTOR * model.lower_bound, model.floor_width)
+
     def _corner_tti(self, shaft_hz: float) -> float:
         """Give the A-to-D time of :meth:`_corner_width` [s]."""
         model = self._model(shaft_hz)
@@ -865,8 +885,15 @@ class SpallEstimator:
             sum(u for _, u in self._recent) > len(self._recent) / 2
         dual_contact = not widths and self._quiet_periods() >= QUIET_PERIODS \
             and self._detector.destress_snr >= self._detector.settings.destress_clear_sigma
-        if unresolved or dual_contact:
+        reloading = trusted and check is None and FLAG_SCATTER not in flags and \
+            RELOAD_SHARPNESS <= sharpness < CHAIN_SHARPNESS and self._speed_hz > 0 and \
+            med < self._reload_width(self._speed_hz)
+        if unresolved or dual_contact or reloading:
             bound = self._corner_width(self._speed_hz) if self._speed_hz > 0 else math.nan
+            if reloading and not (unresolved or dual_contact):
+                # D at the re-loading, after the impact, or at the impact itself blunted:
+                # the width is at most what the passages read
+                bound = hi if math.isfinite(hi) else med
             flags.add(FLAG_UNRESOLVED)
             return Estimate(bound, (0.0, bound), tti, len(widths), self.n_rejected,
                             self.method, tuple(sorted(flags)), self._impact_peak(), **chain)
