@@ -236,6 +236,25 @@ def test_an_impact_the_daq_takes_away_leaves_a_bound_not_the_re_loading_s_width(
             assert_allclose(e.width, width, rtol=0.03)
 
 
+def test_a_few_passages_timing_the_re_loading_give_a_bound_too():
+    """
+    0.75 mm under the Table 1 ring at 40 rps, sampled at 25.6 kHz.
+
+    A third of the ball passes give a passage (``low_detection_rate``), and those time the
+    re-loading's trough (+55% as a width): the estimate is an upper limit that holds the
+    width, not a width.
+    """
+    fs = 25600.0
+    x = BearingSimulator(B, 0.75e-3, 40.0, F, sample_rate=fs).read(int(1.0 * fs))
+    est = SpallEstimator(B, fs, F, window_passes=100000)
+    for k in range(0, x.size - 1023, 1024):
+        est.process(x[k:k + 1024], k / fs, 40.0)
+    e = est.estimate()
+    assert 'low_detection_rate' in e.flags and 'flight_unresolved' in e.flags, e
+    assert 0.75e-3 < e.width < RELOAD_WIDTH_FACTOR * timing_model(B, 40.0, F).lower_bound
+    assert e.ci == (0.0, e.width)
+
+
 def test_impact_after_a_sharp_de_stress_onset():
     # at 110 kg and 40 rps the de-stress starts with a kink as sharp as an impact; the
     # impact is the fall after it, 6 samples later

@@ -246,7 +246,7 @@ SPEED_RANGE_HZ = (0.5, 500.0)
 CORNER_WIDTH_FACTOR = 1.7
 #: a window whose passages' median sharpness is from RELOAD_SHARPNESS up to CHAIN_SHARPNESS
 #: (blunt as the broad trough of a ball's re-loading, not as an impact smeared by a low
-#: mode, 0.35-0.5), whose passages are one regular population and whose width is under
+#: mode, 0.35-0.5), whose passages are one population (at least 6) and whose width is under
 #: RELOAD_WIDTH_FACTOR lower bounds timed that trough after an impact the chain did not
 #: pass: at 25.6 kHz the DAQ's anti-aliasing takes the spike of a ball that barely flies (a
 #: sample long at 51.2 kHz), and D lands on the re-loading, 80-200 us later (1 mm / 40 kg
@@ -885,9 +885,12 @@ class SpallEstimator:
             sum(u for _, u in self._recent) > len(self._recent) / 2
         dual_contact = not widths and self._quiet_periods() >= QUIET_PERIODS \
             and self._detector.destress_snr >= self._detector.settings.destress_clear_sigma
-        reloading = trusted and check is None and FLAG_SCATTER not in flags and \
-            RELOAD_SHARPNESS <= sharpness < CHAIN_SHARPNESS and self._speed_hz > 0 and \
-            med < self._reload_width(self._speed_hz)
+        # (from the detector's few passages too, unless an ensemble gives the estimate)
+        ensemble_next = not trusted and (ens is not None and ens.resolved and line >= LINE_DB
+                                         or self._held_estimate() is not None)
+        reloading = len(widths) >= 6 and not ensemble_next and check is None and \
+            FLAG_SCATTER not in flags and RELOAD_SHARPNESS <= sharpness < CHAIN_SHARPNESS \
+            and self._speed_hz > 0 and med < self._reload_width(self._speed_hz)
         if unresolved or dual_contact or reloading:
             bound = self._corner_width(self._speed_hz) if self._speed_hz > 0 else math.nan
             if reloading and not (unresolved or dual_contact):
