@@ -691,7 +691,7 @@ class SpallEstimator:
         return min(CORNER_WIDTH_FACTOR * model.lower_bound, model.floor_width)
 
     def _reload_width(self, shaft_hz: float) -> float:
-        """Give the widest spall whose re-loading passages may time (RELOAD_WIDTH_FACTOR) [m]."""
+        """Give the widest width read that may be a re-loading's (RELOAD_WIDTH_FACTOR) [m]."""
         model = self._model(shaft_hz)
         return min(RELOAD_WIDTH_FACTOR * model.lower_bound, model.floor_width)
 
