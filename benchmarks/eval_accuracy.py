@@ -302,7 +302,7 @@ def run_chain_case(case):
                      'basis': e.basis, 'n_passes': e.n_passes, 'flags': ' '.join(e.flags),
                      'modes_hz': ' '.join(f'{m.frequency:.0f}' for m in e.chain_modes),
                      'tones_hz': ' '.join(f'{f:.0f}' for f in e.chain_tones),
-                     'sharpness': e.sharpness})
+                     'sharpness': e.sharpness, 'flight_ring': e.flight_ring})
     return rows
 
 
@@ -434,7 +434,8 @@ def run_noise_case(case):
                      'error_pct': 100.0 * (e.width / width - 1.0),
                      'ci_low_mm': e.ci[0] * 1e3, 'ci_high_mm': e.ci[1] * 1e3,
                      'n_passes': e.n_passes, 'basis': e.basis, 'snr': e.snr,
-                     'line_db': e.line_db, 'flags': ' '.join(e.flags)})
+                     'line_db': e.line_db, 'sharpness': e.sharpness,
+                     'flight_ring': e.flight_ring, 'flags': ' '.join(e.flags)})
     return rows
 
 
