@@ -685,15 +685,14 @@ class SpallEstimator:
         # the detector searches a little wider than the physics allows, to see what is out
         return max(0.0, 0.5 * lo), 1.2 * hi + 100e-6
 
+    def _lower_bounds(self, shaft_hz: float, factor: float) -> float:
+        """Give ``factor`` times the lower bound, at most the floor limit [m]."""
+        model = self._model(shaft_hz)
+        return min(factor * model.lower_bound, model.floor_width)
+
     def _corner_width(self, shaft_hz: float) -> float:
         """Give the widest spall whose not-sharp spike is taken for a corner [m]."""
-        model = self._model(shaft_hz)
-        return min(CORNER_WIDTH_FACTOR * model.lower_bound, model.floor_width)
-
-    def _reload_width(self, shaft_hz: float) -> float:
-        """Give the widest width read that may be a re-loading's (RELOAD_WIDTH_FACTOR) [m]."""
-        model = self._model(shaft_hz)
-        return min(RELOAD_WIDTH_FACTOR * model.lower_bound, model.floor_width)
+        return self._lower_bounds(shaft_hz, CORNER_WIDTH_FACTOR)
 
     def _corner_tti(self, shaft_hz: float) -> float:
         """Give the A-to-D time of :meth:`_corner_width` [s]."""
@@ -885,18 +884,21 @@ class SpallEstimator:
             sum(u for _, u in self._recent) > len(self._recent) / 2
         dual_contact = not widths and self._quiet_periods() >= QUIET_PERIODS \
             and self._detector.destress_snr >= self._detector.settings.destress_clear_sigma
+        periodic = line >= LINE_DB
+        held = self._held_estimate() if not trusted else None
         # (from the detector's few passages too, unless an ensemble gives the estimate)
-        ensemble_next = not trusted and (ens is not None and ens.resolved and line >= LINE_DB
-                                         or self._held_estimate() is not None)
-        reloading = len(widths) >= 6 and not ensemble_next and check is None and \
-            FLAG_SCATTER not in flags and RELOAD_SHARPNESS <= sharpness < CHAIN_SHARPNESS \
-            and self._speed_hz > 0 and med < self._reload_width(self._speed_hz)
-        if unresolved or dual_contact or reloading:
+        reloading = len(widths) >= 6 and check is None and FLAG_SCATTER not in flags and \
+            not (ens is not None and ens.resolved and periodic) and held is None and \
+            RELOAD_SHARPNESS <= sharpness < CHAIN_SHARPNESS and self._speed_hz > 0 and \
+            med < self._lower_bounds(self._speed_hz, RELOAD_WIDTH_FACTOR)
+        bound = None
+        if unresolved or dual_contact:
             bound = self._corner_width(self._speed_hz) if self._speed_hz > 0 else math.nan
-            if reloading and not (unresolved or dual_contact):
-                # D at the re-loading, after the impact, or at the impact itself blunted:
-                # the width is at most what the passages read
-                bound = hi if math.isfinite(hi) else med
+        elif reloading:
+            # D at the re-loading, after the impact, or at the impact itself blunted: the
+            # width is at most what the passages read
+            bound = hi if math.isfinite(hi) else med
+        if bound is not None:
             flags.add(FLAG_UNRESOLVED)
             return Estimate(bound, (0.0, bound), tti, len(widths), self.n_rejected,
                             self.method, tuple(sorted(flags)), self._impact_peak(), **chain)
@@ -904,13 +906,11 @@ class SpallEstimator:
             # a sharp ensemble of many passages that disagrees: the passages timed another
             # event for D (the de-stress's ring behind a mount); its width, and the flag
             return self._ensemble_estimate(check, flags, chain)
-        periodic = line >= LINE_DB
         if ens is not None and ens.resolved and periodic:
             result = self._ensemble_estimate(ens, flags, chain)
             if FLAG_UNRESOLVED not in result.flags:
                 self._held = (self._stream_end, self._changes, result)
             return result
-        held = self._held_estimate() if not trusted else None
         if held is not None:
             # single passages too few to trust, the newest ensemble not resolved: the last
             # one that was stands (else noise_unresolved, or the few passages, flagged)
