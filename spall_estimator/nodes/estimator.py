@@ -50,7 +50,8 @@ from spall_estimator.detection.detector import DetectorSettings
 from spall_estimator.detection.ensemble import EnsembleSettings
 from spall_estimator.detection.equaliser import EqualiserSettings
 from spall_estimator.errors import FrameError
-from spall_estimator.estimation.estimator import FLAG_BELOW_BOUND, FLAG_FEW, FLAG_LOW_DETECTION
+from spall_estimator.estimation.estimator import FLAG_BELOW_BOUND, FLAG_CHAIN, FLAG_FEW
+from spall_estimator.estimation.estimator import FLAG_LOW_DETECTION
 from spall_estimator.estimation.estimator import FLAG_NOISE, FLAG_UNRESOLVED, SpallEstimator
 from spall_estimator.estimation.trend import growth_trend
 from spall_estimator.nodes.common import check_update, declare_bearing_node
@@ -474,10 +475,13 @@ class SpallEstimatorNode(Node):
             st.level = ERROR if e.width >= self.cfg['health.error_width'] else \
                 WARN if e.width >= self.cfg['health.warn_width'] else OK
             # below the bound the width is an upper limit: the balls do not fly, or too
-            # briefly to time
+            # briefly to time, or the chain took the impact and the passages timed what
+            # follows it (the re-loading behind a 25.6 kHz DAQ's anti-aliasing)
+            why = ('flight not resolved through the chain' if FLAG_CHAIN in flags
+                   else 'flights too short to time')
             st.message = (f'spall at most {e.width * 1e3:.2f} mm (at the lower bound)'
                           if FLAG_BELOW_BOUND in flags else
-                          f'spall at most {e.width * 1e3:.2f} mm (flights too short to time)'
+                          f'spall at most {e.width * 1e3:.2f} mm ({why})'
                           if FLAG_UNRESOLVED in flags else f'spall {e.width * 1e3:.2f} mm')
 
         def mm(x: float) -> str:
