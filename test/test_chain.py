@@ -15,12 +15,14 @@
 """The measurement chain (simulation) and its blind equaliser (detection), issue 12."""
 
 import cmath
+from dataclasses import replace
 import math
 
 import numpy as np
 from numpy.testing import assert_allclose
 import pytest
 from scipy import signal
+from spall_estimator.detection import equaliser as equaliser_module
 from spall_estimator.detection import kernels
 from spall_estimator.detection.detector import flight_ring
 from spall_estimator.detection.equaliser import ar_spectrum_db, pole_pairs, WEAK_PEAK_DB
@@ -49,16 +51,17 @@ FS = 51200.0
 ON = EqualiserSettings(enabled=True)
 
 
-def feed_estimator(x, fs, hz=20.0, speeds=None, bearing=B, window_passes=10_000):
+def feed_estimator(x, fs, hz=20.0, speeds=None, bearing=B, window_passes=10_000,
+                   equaliser=ON):
     est = SpallEstimator(bearing, fs, bearing.inner_ring_weight, window_passes=window_passes,
-                         equaliser=ON)
+                         equaliser=equaliser)
     for j, k in enumerate(range(0, x.size - 1023, 1024)):
         est.process(x[k:k + 1024], k / fs, hz if speeds is None else speeds[j])
     return est
 
 
-def feed(x, fs, hz=20.0, speeds=None):
-    return feed_estimator(x, fs, hz, speeds).estimate()
+def feed(x, fs, hz=20.0, speeds=None, equaliser=ON):
+    return feed_estimator(x, fs, hz, speeds, equaliser=equaliser).estimate()
 
 
 def test_pole_pairs_are_the_model_s_poles_and_the_thresholds_split_them():
@@ -476,6 +479,52 @@ def test_in_noise_the_inverse_is_followed_by_a_wiener_gain():
             assert contrast < 6.0
 
 
+def _a_to_d_through_an_8khz_mode(noise_std):
+    """Give the equaliser's A-to-D time [samples] of passages timed 40 apart, and it."""
+    n = int(2.0 * FS)
+    k = np.arange(-30, 31)
+    starts = np.arange(300, n - 300, 700)
+    x = np.zeros(n)
+    for s0 in starts:
+        x[s0 + k] += np.exp(-0.5 * (k / 5.0) ** 2)
+        x[s0 + 40] -= 3.0
+    y = ModeFilter(FS, Mode(8000.0, 0.05)).process(x) \
+        + np.random.default_rng(1).normal(0.0, noise_std, n)
+    eq = BlindEqualiser(FS, EqualiserSettings(fit_seconds=0.5))
+    out = np.concatenate([eq.process(y[i:i + 1024]) for i in range(0, n, 1024)])
+    assert_allclose(eq.modes[0].frequency, 8000.0, rtol=0.005)
+    hits = starts[(starts > 0.6 * FS) & (starts + 100 < out.size)]
+    seg = np.mean([out[h - 100:h + 100] for h in hits], axis=0)
+    top = 90 + int(np.argmax(seg[90:110]))
+    c = np.polyfit(np.arange(-4, 5), seg[top - 4:top + 5], 2)
+    d = 135 + int(np.argmin(seg[135:146]))
+    a, b, c3 = seg[d - 1:d + 2]
+    return d + 0.5 * (a - c3) / (a - 2 * b + c3) - (top - c[1] / (2 * c[0])), eq
+
+
+def test_poles_moved_for_weak_impacts_leave_the_a_to_d_time(monkeypatch):
+    # passages of a smooth de-stress top (a Gaussian of 5 samples) and a one-sample impact
+    # 40 samples after it, through an 8 kHz mode of damping 0.05, white noise after it:
+    # the full inverse raises the noise too much, so the poles are moved (to a damping of
+    # 0.1). Applied causally (the impacts stand clear of the noise) the resonance they
+    # leave leads the top by its group delay at low frequencies, -sum(k d_k) / sum(d_k)
+    # (-0.78 samples), and delays the impact's extreme (0.45 samples): the A-to-D time
+    # 1.27 samples (25 us) long. Where the impacts are weak (or with WEAK_CONTRAST out of
+    # reach) the moved poles are applied by their gain alone, zero phase: 40 samples
+    a_to_d, eq = _a_to_d_through_an_8khz_mode(0.02)
+    assert eq.target > 0.0 and eq.den.size == 3 and eq.moved.size == 1
+    lead = -float(np.dot(np.arange(3), eq.den) / eq.den.sum())
+    assert_allclose(lead, -0.78, atol=0.02)
+    assert 40.0 - lead + 0.3 < a_to_d < 40.0 - lead + 0.6
+    for noise_std in (0.02, 0.3):
+        if noise_std == 0.02:
+            monkeypatch.setattr(equaliser_module, 'WEAK_CONTRAST', math.inf)
+        a_to_d, eq = _a_to_d_through_an_8khz_mode(noise_std)
+        assert eq.target > 0.0 and eq.den.size == 1 and eq.moved.size == 3
+        assert_allclose(a_to_d, 40.0, atol=0.1)
+        monkeypatch.undo()
+
+
 def test_equaliser_output_does_not_depend_on_frame_cuts():
     x = BearingSimulator(B, 2e-3, 20.0, F, sensor=SensorOptions(modes=(Mode(5000.0, 0.05),))
                          ).read(int(0.6 * FS))
@@ -577,14 +626,20 @@ def test_flight_ring_measures_the_ring_before_an_impact_taken_a_cycle_late():
 
 def test_a_ring_left_in_noise_flags_the_width_it_moves():
     # a 5 kHz mount of damping 0.05 with white noise of a tenth of the impact: the full
-    # inverse raises the noise too much, the gentler one leaves the ring, and the passages
-    # take D a cycle or two late (the width 22% wide, with no flag before flight_ring).
-    # The flat sensor with the same noise keeps its width and no flag
+    # inverse raises the noise too much, so the poles are moved. Applied causally (as
+    # without a zero-phase stage, here wiener_seconds=0) the ring they leave after each
+    # impact has the passages take D a cycle or two late (the width 22% wide, with no
+    # flag before flight_ring): flagged. By their gain alone, zero phase, the width
+    # stands, unflagged. The flat sensor with the same noise keeps its width and no flag
     x = BearingSimulator(B, 2e-3, 20.0, F).read(int(2.0 * FS))
     noise = np.random.default_rng(7).normal(0.0, 1.18, x.size)
-    e = feed(through_modes(x, FS, [Mode(5000.0, 0.05)]) + noise, FS)
+    y = through_modes(x, FS, [Mode(5000.0, 0.05)]) + noise
+    e = feed(y, FS, equaliser=replace(ON, wiener_seconds=0.0))
     assert e.flight_ring > RING_SHARE
-    assert FLAG_CHAIN in e.flags
+    assert FLAG_CHAIN in e.flags and e.width > 1.1 * 2e-3
+    e = feed(y, FS)
+    assert e.flight_ring < RING_SHARE
+    assert_allclose(e.width, 2e-3, rtol=0.02)
     e = feed(x + noise, FS)
     assert e.flight_ring < 0.2
     assert FLAG_CHAIN not in e.flags
@@ -693,7 +748,7 @@ def test_the_ring_a_gentle_inverse_leaves_is_undone_in_the_ensemble(monkeypatch)
 
     est = feed_estimator(x, FS, speeds=speeds, bearing=bearing)
     e = est.estimate()
-    assert len(e.chain_modes) == 1 and est._equaliser.den.size > 1
+    assert len(e.chain_modes) == 1 and est._equaliser.moved.size > 1
     assert_allclose(e.chain_modes[0].frequency, 5000.0, rtol=0.1)
     assert e.basis == 'ensemble' and FLAG_DISAGREE in e.flags
     assert_allclose(e.width, 4.5e-3, rtol=0.02)
@@ -732,16 +787,18 @@ def test_a_ring_left_by_a_gentle_inverse_has_the_ensemble_check_strong_impacts(
 def test_a_check_ensemble_as_sharp_as_the_passages_is_evidence_against_them():
     # phenomenological passages of a 1 mm spall (their 10 us impacts broader than the
     # general model's) at 20 rps behind an 8 kHz mode of damping 0.05, noise of a ninth of
-    # the impact: the mode is found and its poles moved, the passages take the ring left
-    # for D (+6.5%, window sharpness 0.686). The check's ensemble, timed with the moved
-    # poles undone, is right but just under the detector's 0.7 (0.698): as sharp as the
-    # passages it checks, it counts against them (the width its, flagged)
+    # the impact: the mode is found and its poles moved; applied causally (no zero-phase
+    # stage) the passages take the ring left for D (+6.5%, window sharpness 0.686). The
+    # check's ensemble, timed with the moved poles undone, is right but just under the
+    # detector's 0.7 (0.698): as sharp as the passages it checks, it counts against them
+    # (the width its, flagged). By their gain alone (the default) the passages read
+    # -3.6%, unflagged
     tm = timing_model(B, 20.0, F)
     tad = float(np.interp(1e-3, tm.widths, tm.tti_ad))
     x, _ = passage_signal(FS, 10.0, 1.0 / B.ball_pass_frequency_outer(20.0), tad,
                           modes=(Mode(8000.0, 0.05),), seed=1)
     x = x + np.random.default_rng(1).normal(0.0, 0.44, x.size)
-    est = feed_estimator(x, FS)
+    est = feed_estimator(x, FS, equaliser=replace(ON, wiener_seconds=0.0))
     e = est.estimate()
     check = est._ensemble()[0]
     assert len(e.chain_modes) == 1 and est._equaliser.den.size > 1
@@ -749,6 +806,9 @@ def test_a_check_ensemble_as_sharp_as_the_passages_is_evidence_against_them():
     assert e.basis == 'ensemble' and FLAG_DISAGREE in e.flags
     assert_allclose(e.width, 1e-3, rtol=0.01)
     assert_allclose(e.tti_ad, tad, rtol=0.01)
+    e = feed(x, FS)
+    assert e.basis == 'passages'
+    assert_allclose(e.width, 1e-3, rtol=0.05)
 
 
 @pytest.mark.parametrize('seed', [7, 8])

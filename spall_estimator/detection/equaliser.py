@@ -47,7 +47,10 @@ exactly, its poles the chain's. The equaliser
    zero-phase FIR (:func:`wiener_fir`): each frequency weighed by its share of signal,
    the impacts' timing untouched. Known chains undone by the exact Wiener inverse
    (``eval_accuracy.py --oracle``) showed what this gains over moving the poles to a
-   gentler damping, which ``wiener=False`` still does;
+   gentler damping, which ``wiener=False`` still does, and which is done where the Wiener
+   gain gives the impacts no more contrast: then, where the impacts are weak (see
+   :data:`WEAK_CONTRAST`), the moved poles act by their gain alone, in the zero-phase
+   stage, so that their phase moves neither A nor D (``moved``);
 5. where the poles are undone in full, restores in the same zero-phase stage the
    modes' roll-off towards the Nyquist frequency, which the inverse of their poles
    leaves (:func:`rolloff_gain`), unless that raises the noise between the impacts.
@@ -659,6 +662,20 @@ def remove_tones(y: npt.ArrayLike, fs: float, freqs: npt.ArrayLike
     return y
 
 
+#: sharp contrast (:func:`_contrast`) under which the impacts are weak [1] (white noise
+#: alone: 4.9): there the moved poles act by their gain alone, zero phase. Applied
+#: causally, the resonance they leave leads the de-stress by its group delay at low
+#: frequencies and delays the impact's extreme (8 kHz, damping 0.05 moved to 0.1: -0.78
+#: and +0.45 samples, an analytic case), and its ring after each weak impact had passages
+#: take a later cycle for D (5 kHz modes, noise of a tenth of the impact: 17-45% wide);
+#: zero phase, that ring lies on both sides of each impact, and its lobe before a strong
+#: one was taken for A where the de-stress is weak (8 kHz, 4.5 mm, 14.37 kg: 24 of 40
+#: passages 70 us long), so strong impacts keep the causal poles. The contrast is that of
+#: the stream with the resonant peak cut to one: behind 8 kHz modes in such noise 8-12,
+#: behind 5 kHz modes 5-6
+WEAK_CONTRAST = 7.0
+
+
 def _contrast(y: npt.NDArray[np.float64]) -> float:
     """
     Sharp contrast of a stream: its strongest steps (99.9th percentile) over their spread.
@@ -703,6 +720,10 @@ class BlindEqualiser:
         self.den = np.ones(1)
         #: damping ratio the modes' poles were moved to (0: cancelled) [1]
         self.target = 0.0
+        #: the moved poles' denominator (unit gain at zero frequency) where they act by
+        #: their gain alone in the zero-phase stage, for weak impacts (``[1.0]``: poles
+        #: cancelled, or moved causally in ``den``; see :data:`WEAK_CONTRAST`)
+        self.moved = np.ones(1)
         #: the zero-phase stage (Wiener gain, roll-off restored, or both): a symmetric
         #: FIR of ``2 delay + 1`` taps (``[1.0]``: none)
         self.wiener = np.ones(1)
@@ -1028,6 +1049,17 @@ class BlindEqualiser:
             full = outs[0] if s.target_damping == 0.0 else signal.lfilter(num, [1.0], y0)
             if _contrast(np.convolve(full, taps, mode='same')) > _contrast(outs[-1]):
                 self.wiener, den, z_t = taps, np.ones(1), s.target_damping
+        self.moved = np.ones(1)
+        if modes and z_t > 0.0 and self.wiener.size == 1 and self.delay:
+            # weak impacts: the moved poles by their gain alone, zero phase
+            f = np.arange(self.delay + 1) * self.fs / (2 * self.delay)
+            z = np.exp(-2j * np.pi * f / self.fs)
+            gain = 1.0 / np.maximum(np.abs(np.polyval(den[::-1], z)), 1e-12)
+            cut = zero_phase_fir(np.minimum(gain, 1.0), self.delay)
+            if _contrast(np.convolve(signal.lfilter(num, [1.0], y0), cut, mode='same')) \
+                    < WEAK_CONTRAST:
+                self.wiener = zero_phase_fir(gain, self.delay)
+                self.moved, den = den, np.ones(1)
         if s.rolloff and modes and z_t == 0.0 and self.delay:
             # the poles undone in full: the modes' roll-off towards the Nyquist frequency
             # is restored too, by the zero-phase stage (with the Wiener gain, if any)

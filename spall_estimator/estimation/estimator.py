@@ -50,7 +50,7 @@ from spall_estimator.detection.ensemble import BallPassLine, EnsembleSettings, E
 from spall_estimator.detection.ensemble import ImpactTracker
 from spall_estimator.detection.ensemble import time_ensemble
 from spall_estimator.detection.equaliser import BlindEqualiser, ChainMode, EqualiserSettings
-from spall_estimator.detection.equaliser import inverse_fir, StreamResampler
+from spall_estimator.detection.equaliser import inverse_fir, StreamResampler, zero_phase_fir
 from spall_estimator.errors import DomainError
 from spall_estimator.physics import closed_form as cf
 from spall_estimator.physics.bearing import Bearing
@@ -967,7 +967,7 @@ class SpallEstimator:
     def _poles_moved(self) -> bool:
         """Whether the stream's inverse undid its modes only in part (poles moved) [bool]."""
         eq = self._equaliser
-        return bool(eq.modes) and eq.den.size > 1
+        return bool(eq.modes) and (eq.den.size > 1 or eq.moved.size > 1)
 
     def _line_allows(self, shaft_hz: float) -> bool:
         """Whether the ball-pass line (or too short an envelope to tell) lets the tracker run."""
@@ -1050,11 +1050,15 @@ class SpallEstimator:
         tr = self._tracker
         if not timing.resolved:
             return timing
+        causal = True
         if eq.modes:
             # the stream's inverse moved the poles for the noise: their ring is left
+            # (causal, or by their gain alone in the zero-phase stage)
             if not self._poles_moved():
                 return timing
-            left = [complex(p) for p in np.roots(eq.den) if p.imag > 0.0]
+            causal = eq.den.size > 1
+            left = [complex(p) for p in np.roots(eq.den if causal else eq.moved)
+                    if p.imag > 0.0]
             if not left:
                 return timing
         else:
@@ -1066,11 +1070,26 @@ class SpallEstimator:
         poles = [complex(np.exp(complex(np.log(p)) * self.sample_rate / tr.fs)) for p in left]
         period = max(2.0 * math.pi / abs(complex(np.log(p)).imag * tr.fs) for p in poles)
         taps = inverse_fir(poles)
-        # the FIR along each passage from rest, in whole columns (lfilter along an axis
-        # loops over the rows in Python: 15 ms for 1000 passages)
-        rows = taps[0] * segs
-        for j in range(1, taps.size):
-            rows[:, j:] += taps[j] * segs[:, :-j]
+        if causal:
+            # the FIR along each passage from rest, in whole columns (lfilter along an
+            # axis loops over the rows in Python: 15 ms for 1000 passages)
+            rows = taps[0] * segs
+            for j in range(1, taps.size):
+                rows[:, j:] += taps[j] * segs[:, :-j]
+        else:
+            # the gain the zero-phase stage gave (the moved poles' resonance), undone by
+            # its inverse, zero phase too
+            half = max(int(round(eq.delay * tr.fs / self.sample_rate)), 1)
+            f = np.arange(half + 1) * tr.fs / (2 * half)
+            z = np.exp(-2j * np.pi * f / tr.fs)
+            taps = zero_phase_fir(np.abs(np.polyval(taps[::-1], z)), half)
+            rows = np.zeros_like(segs)
+            n = segs.shape[1]
+            for j in range(taps.size):
+                k = j - half    # output column c takes input column c + k
+                if abs(k) < n:
+                    rows[:, max(-k, 0):n - max(k, 0)] += taps[j] * segs[:, max(k, 0):
+                                                                        n - max(-k, 0)]
         undone = self._time_passages(rows, float(np.sqrt(taps @ taps)))
         boot = np.asarray(undone.tti_boot)
         q1, q2, q3 = np.percentile(boot, [25, 50, 75])
@@ -1079,8 +1098,9 @@ class SpallEstimator:
         # period: undone, D comes that much earlier or stays (a sample's jitter either way);
         # a D later than that is another event
         step = 1.0 / tr.fs
+        # (a zero-phase ring lies on both sides of the impact: D a cycle either way)
         earlier = timing.tti_ad - period - step <= undone.tti_ad \
-            <= timing.tti_ad + step
+            <= timing.tti_ad + (step if causal else period + step)
         agrees = (earlier and undone.where == 0
                   and undone.destress_snr >= tr.settings.destress_snr
                   and (q3 - q1) / 1.349 <= tr.settings.max_spread * undone.tti_ad
