@@ -277,6 +277,21 @@ def prediction_filter(rows: npt.NDArray[np.float64]) -> npt.NDArray[np.float64] 
     return np.concatenate([[1.0], -coef[::-1]])
 
 
+def fir_response(a: npt.ArrayLike, fs: float, freqs: npt.ArrayLike
+                 ) -> npt.NDArray[np.complex128]:
+    """
+    Frequency response ``A(f) = sum a_k exp(-2 pi i f k / fs)`` of an FIR.
+
+    :param a: taps.
+    :param fs: sample rate [Hz].
+    :param freqs: frequencies [Hz].
+    :returns: the complex response at each frequency [1].
+    """
+    a = np.asarray(a, dtype=np.float64)
+    z = np.exp(-2j * np.pi * np.asarray(freqs, dtype=float) / fs)
+    return np.polyval(a[::-1], z)
+
+
 def ar_spectrum_db(a: npt.ArrayLike, fs: float, freqs: npt.ArrayLike
                    ) -> npt.NDArray[np.float64]:
     """
@@ -287,10 +302,7 @@ def ar_spectrum_db(a: npt.ArrayLike, fs: float, freqs: npt.ArrayLike
     :param freqs: frequencies [Hz].
     :returns: ``-20 log10 |A|`` at each frequency [dB].
     """
-    a = np.asarray(a, dtype=np.float64)
-    z = np.exp(-2j * np.pi * np.asarray(freqs, dtype=float) / fs)
-    h = np.polyval(a[::-1], z)
-    return -20.0 * np.log10(np.maximum(np.abs(h), 1e-300))
+    return -20.0 * np.log10(np.maximum(np.abs(fir_response(a, fs, freqs)), 1e-300))
 
 
 def pole_pairs(a: npt.ArrayLike, fs: float, settings: EqualiserSettings
@@ -1053,8 +1065,7 @@ class BlindEqualiser:
         if modes and z_t > 0.0 and self.wiener.size == 1 and self.delay:
             # weak impacts: the moved poles by their gain alone, zero phase
             f = np.arange(self.delay + 1) * self.fs / (2 * self.delay)
-            z = np.exp(-2j * np.pi * f / self.fs)
-            gain = 1.0 / np.maximum(np.abs(np.polyval(den[::-1], z)), 1e-12)
+            gain = 1.0 / np.maximum(np.abs(fir_response(den, self.fs, f)), 1e-12)
             cut = zero_phase_fir(np.minimum(gain, 1.0), self.delay)
             if _contrast(np.convolve(signal.lfilter(num, [1.0], y0), cut, mode='same')) \
                     < WEAK_CONTRAST:

@@ -50,7 +50,8 @@ from spall_estimator.detection.ensemble import BallPassLine, EnsembleSettings, E
 from spall_estimator.detection.ensemble import ImpactTracker
 from spall_estimator.detection.ensemble import time_ensemble
 from spall_estimator.detection.equaliser import BlindEqualiser, ChainMode, EqualiserSettings
-from spall_estimator.detection.equaliser import inverse_fir, StreamResampler, zero_phase_fir
+from spall_estimator.detection.equaliser import fir_response, inverse_fir, StreamResampler
+from spall_estimator.detection.equaliser import zero_phase_fir
 from spall_estimator.errors import DomainError
 from spall_estimator.physics import closed_form as cf
 from spall_estimator.physics.bearing import Bearing
@@ -1081,8 +1082,7 @@ class SpallEstimator:
             # its inverse, zero phase too
             half = max(int(round(eq.delay * tr.fs / self.sample_rate)), 1)
             f = np.arange(half + 1) * tr.fs / (2 * half)
-            z = np.exp(-2j * np.pi * f / tr.fs)
-            taps = zero_phase_fir(np.abs(np.polyval(taps[::-1], z)), half)
+            taps = zero_phase_fir(np.abs(fir_response(taps, tr.fs, f)), half)
             rows = np.zeros_like(segs)
             n = segs.shape[1]
             for j in range(taps.size):
