@@ -1067,8 +1067,8 @@ class BlindEqualiser:
             f = np.arange(self.delay + 1) * self.fs / (2 * self.delay)
             gain = 1.0 / np.maximum(np.abs(fir_response(den, self.fs, f)), 1e-12)
             cut = zero_phase_fir(np.minimum(gain, 1.0), self.delay)
-            if _contrast(np.convolve(signal.lfilter(num, [1.0], y0), cut, mode='same')) \
-                    < WEAK_CONTRAST:
+            full = outs[0] if s.target_damping == 0.0 else signal.lfilter(num, [1.0], y0)
+            if _contrast(np.convolve(full, cut, mode='same')) < WEAK_CONTRAST:
                 self.wiener = zero_phase_fir(gain, self.delay)
                 self.moved, den = den, np.ones(1)
         if s.rolloff and modes and z_t == 0.0 and self.delay:
